@@ -1,0 +1,33 @@
+cmake_minimum_required(VERSION 3.20)
+project(phrenic VERSION 0.1 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+add_compile_options(-Wall -Wextra -Wpedantic)
+
+option(PHRENIC_BUILD_TESTS "Build the test suite" ON)
+option(PHRENIC_BUILD_BENCH "Build the benchmark programs" ON)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(pugixml REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+
+# One library per top-level folder: io (files), sim (the discrete model, knows no files),
+# pipeline (stages, scene files, command line, reports).
+add_subdirectory(io)
+add_subdirectory(sim)
+add_subdirectory(pipeline)
+
+if(PHRENIC_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(PHRENIC_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

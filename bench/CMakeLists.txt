@@ -1,0 +1,2 @@
+add_executable(bench_simulate bench_simulate.cpp)
+target_link_libraries(bench_simulate PRIVATE phrenic_pipeline)

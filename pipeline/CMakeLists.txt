@@ -1,0 +1,11 @@
+add_library(phrenic_pipeline
+  pml_geometry.cpp
+  scene.cpp
+  simulate.cpp
+)
+target_include_directories(phrenic_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(phrenic_pipeline PUBLIC phrenic_io phrenic_sim nlohmann_json::nlohmann_json
+                      PRIVATE yaml-cpp)
+
+add_executable(phrenic main.cpp)
+target_link_libraries(phrenic PRIVATE phrenic_pipeline CLI11::CLI11)

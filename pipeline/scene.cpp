@@ -1,0 +1,547 @@
+#include "pipeline/scene.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "io/errors.hpp"
+#include "io/lml.hpp"
+#include "io/pml.hpp"
+#include "pipeline/pml_geometry.hpp"
+#include "sim/geometry.hpp"
+
+namespace phrenic::pipeline {
+
+namespace fs = std::filesystem;
+using sim::Vec3;
+
+namespace {
+
+// Reading helpers that know where they are: every error says file, line, key and what was
+// expected. Lines are 1-based, as editors show them.
+class Reader {
+ public:
+  explicit Reader(std::string file) : file_(std::move(file)) {}
+
+  [[noreturn]] void fail(const YAML::Node& at, const std::string& key, const std::string& what) const {
+    std::ostringstream out;
+    out << file_;
+    if (at.IsDefined() && at.Mark().line >= 0) out << ":" << at.Mark().line + 1;
+    out << ": " << key << ": " << what;
+    throw io::InputError(out.str());
+  }
+
+  // The node must be a map whose keys are all in `allowed`.
+  void keys(const YAML::Node& map, const std::string& path, const std::set<std::string>& allowed) const {
+    if (!map.IsMap()) fail(map, path, "expected a map of keys");
+    for (auto it = map.begin(); it != map.end(); ++it) {
+      const std::string key = it->first.as<std::string>();
+      if (allowed.count(key)) continue;
+      std::string list;
+      for (const auto& k : allowed) list += (list.empty() ? "" : ", ") + k;
+      fail(it->first, join(path, key), "unknown key (expected one of: " + list + ")");
+    }
+  }
+
+  double number(const YAML::Node& node, const std::string& key, double lo, double hi) const {
+    double v = 0;
+    if (!node.IsScalar()) fail(node, key, "expected a number");
+    try {
+      v = node.as<double>();
+    } catch (const YAML::Exception&) {
+      fail(node, key, "'" + node.Scalar() + "' is not a number");
+    }
+    if (!(v >= lo && v <= hi)) {
+      std::ostringstream out;
+      out << node.Scalar() << " is out of range [" << lo << ", " << hi << "]";
+      fail(node, key, out.str());
+    }
+    return v;
+  }
+  double number(const YAML::Node& map, const std::string& path, const char* key, double fallback,
+                double lo, double hi) const {
+    const YAML::Node n = map[key];
+    return n ? number(n, join(path, key), lo, hi) : fallback;
+  }
+  int integer(const YAML::Node& map, const std::string& path, const char* key, int fallback, int lo, int hi) const {
+    const YAML::Node n = map[key];
+    if (!n) return fallback;
+    const double v = number(n, join(path, key), lo, hi);
+    if (v != std::floor(v)) fail(n, join(path, key), "expected a whole number");
+    return int(v);
+  }
+  bool boolean(const YAML::Node& map, const std::string& path, const char* key, bool fallback) const {
+    const YAML::Node n = map[key];
+    if (!n) return fallback;
+    try {
+      return n.as<bool>();
+    } catch (const YAML::Exception&) {
+      fail(n, join(path, key), "expected true or false");
+    }
+  }
+  std::string text(const YAML::Node& node, const std::string& key) const {
+    if (!node.IsScalar()) fail(node, key, "expected a string");
+    return node.Scalar();
+  }
+  std::vector<std::string> texts(const YAML::Node& node, const std::string& key) const {
+    if (node.IsScalar()) return {node.Scalar()};
+    if (!node.IsSequence()) fail(node, key, "expected a string or a list of strings");
+    std::vector<std::string> out;
+    for (size_t i = 0; i < node.size(); ++i) out.push_back(text(node[i], key + "[" + std::to_string(i) + "]"));
+    return out;
+  }
+  // [x, y, z]; a null entry becomes `missing` when allowed.
+  Vec3 vector3(const YAML::Node& node, const std::string& key, double missing = std::nan("")) const {
+    if (!node.IsSequence() || node.size() != 3) fail(node, key, "expected a list of three numbers [x, y, z]");
+    Vec3 v;
+    for (int a = 0; a < 3; ++a) {
+      if (node[a].IsNull() && !std::isnan(missing)) v[a] = missing;
+      else v[a] = number(node[a], key, -1e12, 1e12);
+    }
+    return v;
+  }
+  sim::Table table(const YAML::Node& node, const std::string& key, double lo, double hi) const {
+    sim::Table t;
+    if (node.IsScalar()) {
+      t.points.push_back({0.0, number(node, key, lo, hi)});
+      return t;
+    }
+    if (!node.IsSequence() || node.size() == 0) fail(node, key, "expected a number or a list of [t, value] pairs");
+    for (size_t i = 0; i < node.size(); ++i) {
+      const YAML::Node p = node[i];
+      const std::string at = key + "[" + std::to_string(i) + "]";
+      if (!p.IsSequence() || p.size() != 2) fail(p, at, "expected a [t, value] pair");
+      const double time = number(p[0], at, -1e9, 1e9);
+      if (i && !(time > t.points.back()[0])) fail(p, at, "times must increase");
+      t.points.push_back({time, number(p[1], at, lo, hi)});
+    }
+    return t;
+  }
+  static std::string join(const std::string& path, const std::string& key) {
+    return path.empty() ? key : path + "." + key;
+  }
+  const std::string& file() const { return file_; }
+
+ private:
+  std::string file_;
+};
+
+// Component names, with '*' matching any run of characters.
+bool glob_match(const std::string& pattern, const std::string& name) {
+  size_t p = 0, n = 0, star = std::string::npos, mark = 0;
+  while (n < name.size()) {
+    if (p < pattern.size() && pattern[p] == name[n]) {
+      ++p;
+      ++n;
+    } else if (p < pattern.size() && pattern[p] == '*') {
+      star = p++;
+      mark = n;
+    } else if (star != std::string::npos) {
+      p = star + 1;
+      n = ++mark;
+    } else {
+      return false;
+    }
+  }
+  while (p < pattern.size() && pattern[p] == '*') ++p;
+  return p == pattern.size();
+}
+
+struct Context {
+  const Reader& in;
+  const sim::GeometrySpec& geometry;
+
+  std::vector<std::string> components_matching(const YAML::Node& at, const std::string& key,
+                                               const std::string& pattern) const {
+    std::vector<std::string> out;
+    for (const auto& c : geometry.components)
+      if (glob_match(pattern, c.name)) out.push_back(c.name);
+    if (out.empty()) {
+      std::string known;
+      for (const auto& c : geometry.components)
+        if (c.name.find('#') == std::string::npos) known += (known.empty() ? "" : ", ") + c.name;
+      in.fail(at, key, "no component matches '" + pattern + "' (components: " + known + ")");
+    }
+    return out;
+  }
+
+  sim::Selection selection(const YAML::Node& node, const std::string& key) const {
+    in.keys(node, key, {"components", "ids", "boundary_only", "min", "max"});
+    sim::Selection s;
+    if (node["components"]) {
+      for (const auto& pattern : in.texts(node["components"], key + ".components"))
+        for (const auto& name : components_matching(node["components"], key + ".components", pattern))
+          s.components.push_back(name);
+    }
+    if (const YAML::Node ids = node["ids"]) {
+      if (ids.IsScalar()) {
+        // LML style: "1-10,19"
+        for (const auto& t : io::parse_applied_to(ids.Scalar())) {
+          if (!t.name.empty()) in.fail(ids, key + ".ids", "'" + t.name + "' is not an index or range");
+          for (int id = t.first; id <= t.last; ++id) s.ids.push_back(id);
+        }
+      } else {
+        if (!ids.IsSequence()) in.fail(ids, key + ".ids", "expected a list of particle ids or a range string");
+        for (size_t i = 0; i < ids.size(); ++i) s.ids.push_back(int(in.number(ids[i], key + ".ids", -1e9, 1e9)));
+      }
+      std::set<int> known(geometry.ids.begin(), geometry.ids.end());
+      for (int id : s.ids)
+        if (!known.count(id)) in.fail(ids, key + ".ids", "no particle has id " + std::to_string(id));
+    }
+    s.boundary_only = in.boolean(node, key, "boundary_only", false);
+    if (node["min"]) s.min = in.vector3(node["min"], key + ".min", -sim::kInf);
+    if (node["max"]) s.max = in.vector3(node["max"], key + ".max", sim::kInf);
+    return s;
+  }
+};
+
+constexpr double kBigStiffness = 1e12;
+
+sim::Kind parse_kind(const Reader& in, const YAML::Node& node, const std::string& key) {
+  const std::string k = in.text(node, key);
+  if (k == "rigid") return sim::Kind::Rigid;
+  if (k == "elastic") return sim::Kind::Elastic;
+  if (k == "muscular") return sim::Kind::Muscular;
+  in.fail(node, key, "'" + k + "' is not a kind (expected rigid, elastic or muscular)");
+}
+
+void parse_materials(const Context& cx, const YAML::Node& node, sim::SceneSpec& s) {
+  const Reader& in = cx.in;
+  if (!node.IsMap()) in.fail(node, "materials", "expected a map: component name (or pattern with *) → material");
+  for (auto it = node.begin(); it != node.end(); ++it) {
+    const std::string pattern = it->first.as<std::string>();
+    const std::string key = "materials." + pattern;
+    const YAML::Node m = it->second;
+    in.keys(m, key, {"kind", "k_elasticity", "mass"});
+    if (!m["kind"]) in.fail(m, key + ".kind", "missing (expected rigid, elastic or muscular)");
+    sim::MaterialSpec base;
+    base.kind = parse_kind(in, m["kind"], key + ".kind");
+    base.k_elasticity = in.number(m, key, "k_elasticity", base.kind == sim::Kind::Rigid ? 0 : 1000, 0, kBigStiffness);
+    if (m["mass"]) base.particle_mass = in.number(m["mass"], key + ".mass", 1e-9, 1e9);
+    for (const auto& name : cx.components_matching(it->first, key, pattern)) {
+      for (const auto& existing : s.materials)
+        if (existing.component == name) in.fail(it->first, key, "component '" + name + "' already has a material");
+      sim::MaterialSpec mat = base;
+      mat.component = name;
+      s.materials.push_back(mat);
+    }
+  }
+}
+
+void parse_stiffness(const Context& cx, const YAML::Node& node, sim::SceneSpec& s) {
+  if (!node.IsMap()) cx.in.fail(node, "stiffness", "expected a map: region name → {where, factor}");
+  for (auto it = node.begin(); it != node.end(); ++it) {
+    const std::string key = "stiffness." + it->first.as<std::string>();
+    cx.in.keys(it->second, key, {"where", "factor"});
+    if (!it->second["where"]) cx.in.fail(it->second, key + ".where", "missing (expected a selection)");
+    sim::StiffnessRegion r;
+    r.name = it->first.as<std::string>();
+    r.where = cx.selection(it->second["where"], key + ".where");
+    r.factor = cx.in.number(it->second, key, "factor", 1, 0, 1e6);
+    s.stiffness.push_back(r);
+  }
+}
+
+void parse_fibres(const Context& cx, const YAML::Node& node, sim::SceneSpec& s) {
+  const Reader& in = cx.in;
+  in.keys(node, "fibres", {"k_muscle", "pairs", "generate", "activation_scale"});
+  sim::FibreSpec f;
+  f.k_muscle = in.number(node, "fibres", "k_muscle", 1000, 0, kBigStiffness);
+  if (const YAML::Node pairs = node["pairs"]) {
+    if (!pairs.IsSequence()) in.fail(pairs, "fibres.pairs", "expected a list of [moving id, target id]");
+    for (size_t i = 0; i < pairs.size(); ++i) {
+      const std::string key = "fibres.pairs[" + std::to_string(i) + "]";
+      if (!pairs[i].IsSequence() || pairs[i].size() != 2) in.fail(pairs[i], key, "expected [moving id, target id]");
+      f.pairs.push_back({int(in.number(pairs[i][0], key, -1e9, 1e9)), int(in.number(pairs[i][1], key, -1e9, 1e9))});
+    }
+  }
+  if (const YAML::Node g = node["generate"]) {
+    in.keys(g, "fibres.generate", {"component", "axis", "max_angle_deg", "insertion", "exclude"});
+    sim::FibreSpec::Generator gen;
+    if (!g["component"]) in.fail(g, "fibres.generate.component", "missing");
+    gen.component = in.text(g["component"], "fibres.generate.component");
+    cx.components_matching(g["component"], "fibres.generate.component", gen.component);
+    if (g["axis"]) gen.axis = in.vector3(g["axis"], "fibres.generate.axis");
+    if (!(gen.axis.norm() > 0)) in.fail(g["axis"], "fibres.generate.axis", "must not be zero");
+    gen.max_angle_deg = in.number(g, "fibres.generate", "max_angle_deg", 30, 0, 90);
+    if (!g["insertion"]) in.fail(g, "fibres.generate.insertion", "missing (expected a selection)");
+    gen.insertion = cx.selection(g["insertion"], "fibres.generate.insertion");
+    if (g["exclude"]) gen.exclude = cx.selection(g["exclude"], "fibres.generate.exclude");
+    f.generate = gen;
+  }
+  if (const YAML::Node scales = node["activation_scale"]) {
+    if (!scales.IsSequence()) in.fail(scales, "fibres.activation_scale", "expected a list of {where, factor}");
+    for (size_t i = 0; i < scales.size(); ++i) {
+      const std::string key = "fibres.activation_scale[" + std::to_string(i) + "]";
+      in.keys(scales[i], key, {"where", "factor"});
+      if (!scales[i]["where"]) in.fail(scales[i], key + ".where", "missing (expected a selection)");
+      f.activation_scale.push_back({cx.selection(scales[i]["where"], key + ".where"), in.number(scales[i], key, "factor", 1, 0, 1)});
+    }
+  }
+  if (f.pairs.empty() && !f.generate) in.fail(node, "fibres", "give pairs or generate");
+  s.fibres = f;
+}
+
+void parse_volumes(const Context& cx, const YAML::Node& node, sim::SceneSpec& s) {
+  const Reader& in = cx.in;
+  if (!node.IsMap()) in.fail(node, "volumes", "expected a map: volume name → {components, cap_apex, constrained}");
+  for (auto it = node.begin(); it != node.end(); ++it) {
+    const std::string key = "volumes." + it->first.as<std::string>();
+    const YAML::Node v = it->second;
+    in.keys(v, key, {"components", "cap_apex", "cap_plane", "constrained", "rest_scale", "pressure", "elastance"});
+    sim::VolumeSpec vs;
+    vs.name = it->first.as<std::string>();
+    if (!v["components"]) in.fail(v, key + ".components", "missing (expected component names)");
+    for (const auto& pattern : in.texts(v["components"], key + ".components"))
+      for (const auto& name : cx.components_matching(v["components"], key + ".components", pattern))
+        vs.components.push_back(name);
+    if (v["cap_apex"]) vs.cap_apex = int(in.number(v["cap_apex"], key + ".cap_apex", -1e9, 1e9));
+    if (v["cap_plane"]) vs.cap_plane = int(in.number(v["cap_plane"], key + ".cap_plane", -1e9, 1e9));
+    vs.constrained = in.boolean(v, key, "constrained", false);
+    vs.elastance = in.number(v, key, "elastance", 0, 0, 1e6);
+    vs.pressure = in.number(v, key, "pressure", 0, -1e7, 1e7);
+    if (v["rest_scale"]) vs.rest_scale = in.table(v["rest_scale"], key + ".rest_scale", 1e-3, 1e3);
+    s.volumes.push_back(vs);
+  }
+}
+
+void parse_boundaries(const Context& cx, const YAML::Node& node, sim::SceneSpec& s) {
+  const Reader& in = cx.in;
+  if (!node.IsMap()) in.fail(node, "boundaries", "expected a map: name → boundary condition");
+  for (auto it = node.begin(); it != node.end(); ++it) {
+    const std::string key = "boundaries." + it->first.as<std::string>();
+    const YAML::Node b = it->second;
+    in.keys(b, key, {"where", "type", "fixed", "axes", "direction", "toward", "value"});
+    sim::BoundarySpec bs;
+    bs.name = it->first.as<std::string>();
+    if (!b["where"]) in.fail(b, key + ".where", "missing (expected a selection)");
+    bs.where = cx.selection(b["where"], key + ".where");
+    const bool fixed = in.boolean(b, key, "fixed", false);
+    const std::string type = b["type"] ? in.text(b["type"], key + ".type") : "displacement";
+    if (type == "displacement") bs.type = sim::BoundarySpec::Type::Displacement;
+    else if (type == "force") bs.type = sim::BoundarySpec::Type::Force;
+    else if (type == "acceleration") bs.type = sim::BoundarySpec::Type::Acceleration;
+    else in.fail(b["type"], key + ".type", "'" + type + "' is not displacement, force or acceleration");
+    if (fixed) {
+      if (bs.type != sim::BoundarySpec::Type::Displacement || b["direction"] || b["value"] || b["toward"])
+        in.fail(b, key + ".fixed", "a fixed boundary takes only where and axes");
+      bs.value.points = {{0.0, 0.0}};
+    } else {
+      if (!b["direction"] && !b["toward"]) in.fail(b, key + ".direction", "missing (or say fixed: true)");
+      if (b["direction"]) bs.direction = in.vector3(b["direction"], key + ".direction");
+      if (b["toward"]) {
+        if (bs.type != sim::BoundarySpec::Type::Force) in.fail(b["toward"], key + ".toward", "only a force can point toward a particle");
+        bs.toward = int(in.number(b["toward"], key + ".toward", -1e9, 1e9));
+      }
+      if (!b["value"]) in.fail(b, key + ".value", "missing (a number or a [t, value] table)");
+      bs.value = in.table(b["value"], key + ".value", -1e15, 1e15);
+    }
+    if (const YAML::Node axes = b["axes"]) {
+      if (bs.type != sim::BoundarySpec::Type::Displacement) in.fail(axes, key + ".axes", "only displacements have axes");
+      bs.imposed = {false, false, false};
+      for (const auto& a : in.texts(axes, key + ".axes")) {
+        if (a != "x" && a != "y" && a != "z") in.fail(axes, key + ".axes", "'" + a + "' is not x, y or z");
+        bs.imposed[a[0] - 'x'] = true;
+      }
+    }
+    s.boundaries.push_back(bs);
+  }
+}
+
+void parse_activation(const Reader& in, const YAML::Node& node, sim::SceneSpec& s) {
+  in.keys(node, "activation", {"profile", "rise_s", "fast_fall_s", "fast_fall_to", "slow_fall_s", "table"});
+  auto& a = s.activation;
+  const std::string profile = node["profile"] ? in.text(node["profile"], "activation.profile") : (node["table"] ? "table" : "paper");
+  if (profile == "paper") {
+    if (node["table"]) in.fail(node["table"], "activation.table", "the paper profile takes no table (say profile: table)");
+    a.rise_s = in.number(node, "activation", "rise_s", a.rise_s, 0, 1e4);
+    a.fast_fall_s = in.number(node, "activation", "fast_fall_s", a.fast_fall_s, 0, 1e4);
+    a.fast_fall_to = in.number(node, "activation", "fast_fall_to", a.fast_fall_to, 0, 1);
+    a.slow_fall_s = in.number(node, "activation", "slow_fall_s", a.slow_fall_s, 0, 1e4);
+  } else if (profile == "table") {
+    for (const char* k : {"rise_s", "fast_fall_s", "fast_fall_to", "slow_fall_s"})
+      if (node[k]) in.fail(node[k], std::string("activation.") + k, "belongs to the paper profile, not a table");
+    if (!node["table"]) in.fail(node, "activation.table", "missing (a list of [t, A] pairs, A in [0, 1])");
+    a.table = in.table(node["table"], "activation.table", 0, 1);
+  } else {
+    in.fail(node["profile"], "activation.profile", "'" + profile + "' is not paper or table");
+  }
+}
+
+void parse_integrator(const Reader& in, const YAML::Node& node, sim::SceneSpec& s) {
+  in.keys(node, "integrator", {"type", "time_step", "duration", "damping", "safety", "max_substeps"});
+  if (node["type"] && in.text(node["type"], "integrator.type") != "semi_implicit_euler")
+    in.fail(node["type"], "integrator.type", "'" + node["type"].Scalar() + "' is not an integrator (expected semi_implicit_euler)");
+  auto& i = s.integrator;
+  i.time_step = in.number(node, "integrator", "time_step", i.time_step, 1e-9, 10);
+  i.duration = in.number(node, "integrator", "duration", i.duration, 0, 3600);
+  i.damping = in.number(node, "integrator", "damping", i.damping, 0, 1e6);
+  i.safety = in.number(node, "integrator", "safety", i.safety, 1e-3, 1);
+  i.max_substeps = in.integer(node, "integrator", "max_substeps", i.max_substeps, 1, 10000000);
+}
+
+void parse_measures(const Context& cx, const YAML::Node& node, sim::SceneSpec& s) {
+  const Reader& in = cx.in;
+  in.keys(node, "measures", {"diaphragm", "pulmonary_volume", "superior", "left"});
+  if (node["diaphragm"]) {
+    s.measures.diaphragm = in.text(node["diaphragm"], "measures.diaphragm");
+    cx.components_matching(node["diaphragm"], "measures.diaphragm", s.measures.diaphragm);
+  }
+  if (node["pulmonary_volume"]) s.measures.pulmonary_volume = in.text(node["pulmonary_volume"], "measures.pulmonary_volume");
+  if (node["superior"]) s.measures.superior = in.vector3(node["superior"], "measures.superior");
+  if (node["left"]) s.measures.left = in.vector3(node["left"], "measures.left");
+  if (!(s.measures.superior.norm() > 0)) in.fail(node["superior"], "measures.superior", "must not be zero");
+  if (!(s.measures.left.norm() > 0)) in.fail(node["left"], "measures.left", "must not be zero");
+}
+
+void parse_output(const Reader& in, const YAML::Node& node, sim::SceneSpec& s) {
+  in.keys(node, "output", {"frame_every", "monitor_every"});
+  s.output.frame_every = in.integer(node, "output", "frame_every", s.output.frame_every, 0, 100000000);
+  s.output.monitor_every = in.integer(node, "output", "monitor_every", s.output.monitor_every, 1, 100000000);
+}
+
+std::string resolve_path(const std::string& base_file, const std::string& relative) {
+  const fs::path p(relative);
+  return p.is_absolute() ? relative : (fs::path(base_file).parent_path() / p).lexically_normal().string();
+}
+
+}  // namespace
+
+double refine_geometry(sim::GeometrySpec& g, int levels) {
+  if (levels <= 0) return 1;
+  const size_t n0 = g.positions.size();
+  double total = 0;
+  for (double m : g.masses) total += std::isfinite(m) ? m : 0;
+  int next_id = *std::max_element(g.ids.begin(), g.ids.end()) + 1;
+  for (int level = 0; level < levels; ++level) {
+    std::vector<std::vector<sim::Tri>*> surfaces;
+    std::vector<std::vector<std::array<int, 2>>*> polylines;
+    for (auto& c : g.components) {
+      surfaces.push_back(&c.triangles);
+      polylines.push_back(&c.segments);
+    }
+    std::vector<std::array<int, 2>> parents;
+    // Components share particles, so each edge must be split once for all of them.
+    sim::subdivide(g.positions, surfaces, polylines, parents);
+    for (size_t i = 0; i < parents.size(); ++i) {
+      g.ids.push_back(next_id++);
+      g.masses.push_back(0.5 * (g.masses[parents[i][0]] + g.masses[parents[i][1]]));
+    }
+    // A component gains the new particles on its own triangles and segments.
+    for (auto& c : g.components) {
+      std::set<int> members(c.particles.begin(), c.particles.end());
+      for (const auto& t : c.triangles) members.insert(t.begin(), t.end());
+      for (const auto& e : c.segments) members.insert(e.begin(), e.end());
+      c.particles.assign(members.begin(), members.end());
+    }
+  }
+  double refined_total = 0;
+  for (double m : g.masses) refined_total += std::isfinite(m) ? m : 0;
+  const double scale = refined_total > 0 ? total / refined_total : 1;
+  for (double& m : g.masses) m *= scale;
+  return double(n0) / double(g.positions.size());
+}
+
+LoadedScene load_scene(const std::string& path) {
+  YAML::Node root;
+  if (!fs::is_regular_file(path)) throw io::InputError(path + ": not a readable file");
+  try {
+    root = YAML::LoadFile(path);
+  } catch (const YAML::Exception& e) {
+    throw io::InputError(path + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
+  }
+  const Reader in(path);
+  if (!root.IsMap()) in.fail(root, "scene", "expected a map of keys at the top level");
+  in.keys(root, "", {"name", "geometry", "loads", "materials", "stiffness", "fibres", "volumes", "boundaries",
+                     "gravity", "activation", "integrator", "measures", "output"});
+  LoadedScene out;
+  out.path = path;
+  sim::SceneSpec& s = out.spec;
+  s.name = root["name"] ? in.text(root["name"], "name") : fs::path(path).stem().string();
+
+  // Geometry first: every other key refers to its components and particles.
+  const YAML::Node geo = root["geometry"];
+  if (!geo) in.fail(root, "geometry", "missing (expected {pml: FILE})");
+  in.keys(geo, "geometry", {"pml", "refine"});
+  if (!geo["pml"]) in.fail(geo, "geometry.pml", "missing (the PML model to simulate)");
+  out.geometry_path = resolve_path(path, in.text(geo["pml"], "geometry.pml"));
+  const io::PmlModel pml = io::read_pml(out.geometry_path);
+  s.geometry = geometry_from_pml(pml, out.geometry_path);
+  out.refine = in.integer(geo, "geometry", "refine", 0, 0, 6);
+  const double mass_ratio = refine_geometry(s.geometry, out.refine);
+  if (out.refine)
+    out.notes.push_back("geometry refined " + std::to_string(out.refine) + " times: " +
+                        std::to_string(s.geometry.positions.size()) + " particles; k scaled by the mass ratio " +
+                        std::to_string(mass_ratio));
+
+  const Context cx{in, s.geometry};
+  if (root["materials"]) parse_materials(cx, root["materials"], s);
+  else in.fail(root, "materials", "missing (which components are rigid, elastic, muscular)");
+  if (root["stiffness"]) parse_stiffness(cx, root["stiffness"], s);
+  if (root["fibres"]) parse_fibres(cx, root["fibres"], s);
+  if (root["volumes"]) parse_volumes(cx, root["volumes"], s);
+  if (root["boundaries"]) parse_boundaries(cx, root["boundaries"], s);
+  if (root["loads"]) {
+    const std::string lml = resolve_path(path, in.text(root["loads"], "loads"));
+    for (auto& b : boundaries_from_lml(io::read_lml(lml), lml)) s.boundaries.push_back(b);
+  }
+  if (root["gravity"]) s.gravity = in.vector3(root["gravity"], "gravity");
+  if (root["activation"]) parse_activation(in, root["activation"], s);
+  if (root["integrator"]) parse_integrator(in, root["integrator"], s);
+  if (root["measures"]) parse_measures(cx, root["measures"], s);
+  if (root["output"]) parse_output(in, root["output"], s);
+  if (!s.measures.pulmonary_volume.empty()) {
+    bool found = false;
+    for (const auto& v : s.volumes) found = found || v.name == s.measures.pulmonary_volume;
+    if (!found) in.fail(root["measures"]["pulmonary_volume"], "measures.pulmonary_volume", "no volume named '" + s.measures.pulmonary_volume + "'");
+  }
+
+  // Refined geometry keeps k/m per particle as it was.
+  if (out.refine) {
+    for (auto& m : s.materials) {
+      m.k_elasticity *= mass_ratio;
+      if (m.particle_mass) *m.particle_mass *= mass_ratio;
+    }
+    if (s.fibres) s.fibres->k_muscle *= mass_ratio;
+  }
+  return out;
+}
+
+LoadedScene load_pml_scene(const std::string& pml_path, const std::string& loads) {
+  LoadedScene out;
+  out.path = pml_path;
+  out.geometry_path = pml_path;
+  sim::SceneSpec& s = out.spec;
+  s.name = fs::path(pml_path).stem().string();
+  const io::PmlModel pml = io::read_pml(pml_path);
+  s.geometry = geometry_from_pml(pml, pml_path);
+  for (const auto& [name, type] : pml_component_types(pml)) {
+    sim::MaterialSpec m;
+    m.component = name;
+    m.kind = type == "solid" ? sim::Kind::Rigid : type == "muscular" ? sim::Kind::Muscular : sim::Kind::Elastic;
+    m.k_elasticity = m.kind == sim::Kind::Rigid ? 0 : 1000;
+    s.materials.push_back(m);
+  }
+  if (s.materials.empty()) {
+    // No regions with types: every structural component with triangles is elastic.
+    for (const auto& c : s.geometry.components)
+      if (!c.triangles.empty()) {
+        sim::MaterialSpec m;
+        m.component = c.name;
+        m.k_elasticity = 1000;
+        m.particle_mass = 1;
+        s.materials.push_back(m);
+      }
+    out.notes.push_back("no phymulType in the model: components with triangles are elastic, 1 g per particle");
+  }
+  if (!loads.empty())
+    for (auto& b : boundaries_from_lml(io::read_lml(loads), loads)) s.boundaries.push_back(b);
+  return out;
+}
+
+}  // namespace phrenic::pipeline

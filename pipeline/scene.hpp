@@ -1,0 +1,33 @@
+// Scene files (YAML) → sim::SceneSpec, with every default filled in.
+//
+// The schema (type, default, range of every key) is in docs/scene.md. Unknown keys and
+// out-of-range values are errors naming the file, the line, the key and what was expected.
+// A PML model given in place of a scene gets the default scene of load_pml_scene().
+#pragma once
+#include "sim/spec.hpp"
+#include <string>
+
+namespace phrenic::pipeline {
+
+struct LoadedScene {
+  sim::SceneSpec spec;
+  std::string path;                 // the scene file
+  std::string geometry_path;        // the PML model it uses
+  int refine = 0;                   // midpoint subdivisions applied to the geometry
+  std::vector<std::string> notes;   // what loading changed (refinement, derived closures)
+};
+
+// Throws io::InputError with "FILE:LINE: key: message".
+LoadedScene load_scene(const std::string& path);
+
+// A PML model simulated as it is: each region's kind from its phymulType (solid → rigid), the
+// default k_elasticity, loads from `loads` (an LML file) when given.
+LoadedScene load_pml_scene(const std::string& pml_path, const std::string& loads);
+
+// Midpoint-subdivides every surface and polyline of the geometry `levels` times. New particles
+// get ids above the largest existing one and the mean mass of their edge's ends; all masses are
+// then scaled so the total mass is unchanged. Returns the mass ratio (mean new / mean old),
+// which refined scenes apply to k_elasticity and k_muscle so that k/m stays as it was.
+double refine_geometry(sim::GeometrySpec& geometry, int levels);
+
+}  // namespace phrenic::pipeline

@@ -1,0 +1,238 @@
+#include "pipeline/simulate.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+#include <unistd.h>
+
+#include "io/vtk.hpp"
+#include "sim/volume.hpp"
+
+namespace phrenic::pipeline {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+const char* kind_name(sim::Kind k) {
+  return k == sim::Kind::Rigid ? "rigid" : k == sim::Kind::Elastic ? "elastic" : "muscular";
+}
+
+// The whole model as a surface with per-vertex arrays, for a .vtp frame.
+io::Surface frame_surface(const sim::Model& m, const sim::State& s) {
+  io::Surface out;
+  out.vertices = s.x;
+  out.triangles = m.surface;
+  out.lines = m.lines;
+  io::DataArray disp{"Displacement", 3, {}}, kind{"Kind", 1, {}}, held{"Held", 1, {}};
+  for (int p = 0; p < m.n; ++p) {
+    const sim::Vec3 d = s.x[p] - m.rest[p];
+    disp.values.insert(disp.values.end(), {d.x(), d.y(), d.z()});
+    kind.values.push_back(double(int(m.kind[p])));
+    held.values.push_back(m.inv_mass[p] == 0 ? 1.0 : 0.0);
+  }
+  out.point_data = {disp, kind, held};
+  return out;
+}
+
+json measures_json(const sim::Measures& ms) {
+  return {{"delta_V_ml", ms.delta_V_ml},           {"delta_V_percent", ms.delta_V_percent},
+          {"delta_L_mm", ms.delta_L_mm},           {"delta_H_mm", ms.delta_H_mm},
+          {"delta_H_left_mm", ms.delta_H_left_mm}, {"delta_H_right_mm", ms.delta_H_right_mm},
+          {"delta_R_mm", ms.delta_R_mm},           {"delta_V_left_ml", ms.delta_V_left_ml},
+          {"delta_V_right_ml", ms.delta_V_right_ml}};
+}
+
+std::string csv_header(const sim::Model& m) {
+  std::string h = "t_s,activation,kinetic_energy,max_displacement_mm";
+  for (const auto& v : m.volumes) h += ",volume_" + v.name + "_mm3";
+  h += ",delta_V_ml,delta_V_percent,delta_L_mm,delta_H_mm,delta_H_left_mm,delta_H_right_mm,delta_R_mm";
+  h += ",delta_V_left_ml,delta_V_right_ml";
+  return h;
+}
+
+std::string csv_row(const sim::Sample& s) {
+  std::ostringstream out;
+  out << std::setprecision(10) << s.t << ',' << s.activation << ',' << s.kinetic_energy << ','
+      << s.max_displacement;
+  for (double v : s.volumes) out << ',' << v;
+  const auto& ms = s.measures;
+  out << ',' << ms.delta_V_ml << ',' << ms.delta_V_percent << ',' << ms.delta_L_mm << ','
+      << ms.delta_H_mm << ',' << ms.delta_H_left_mm << ',' << ms.delta_H_right_mm << ','
+      << ms.delta_R_mm << ',' << ms.delta_V_left_ml << ',' << ms.delta_V_right_ml;
+  return out.str();
+}
+
+json parameters_json(const LoadedScene& scene, const sim::Model& m) {
+  const auto& spec = scene.spec;
+  json materials = json::object();
+  for (const auto& mat : spec.materials) {
+    json j = {{"kind", kind_name(mat.kind)}, {"k_elasticity", mat.k_elasticity}};
+    if (mat.particle_mass) j["mass_g"] = *mat.particle_mass;
+    materials[mat.component] = j;
+  }
+  json stiffness = json::object();
+  for (const auto& r : spec.stiffness) stiffness[r.name] = r.factor;
+  json activation;
+  if (spec.activation.table) {
+    activation = {{"profile", "table"}, {"table", spec.activation.table->points}};
+  } else {
+    activation = {{"profile", "paper"},
+                  {"rise_s", spec.activation.rise_s},
+                  {"fast_fall_s", spec.activation.fast_fall_s},
+                  {"fast_fall_to", spec.activation.fast_fall_to},
+                  {"slow_fall_s", spec.activation.slow_fall_s}};
+  }
+  double active = 0;
+  for (double s : m.fibres.scale) active += s > 0;
+  return {{"materials", materials},
+          {"stiffness_factors", stiffness},
+          {"k_muscle", spec.fibres ? spec.fibres->k_muscle : 0.0},
+          {"fibres", m.fibres.size()},
+          {"active_fibres", active},
+          {"elastic_particles", m.shape.size()},
+          {"time_step_s", m.integrator.time_step},
+          {"substep_s", m.integrator.time_step / m.substeps},
+          {"stable_substep_s", std::isfinite(m.stable_step) ? json(m.stable_step) : json(nullptr)},
+          {"omega_max_per_s", m.omega_max},
+          {"duration_s", m.integrator.duration},
+          {"damping_per_s", m.integrator.damping},
+          {"safety", m.integrator.safety},
+          {"integrator", "semi_implicit_euler"},
+          {"gravity_mm_s2", {spec.gravity.x(), spec.gravity.y(), spec.gravity.z()}},
+          {"activation", activation},
+          {"refine", scene.refine}};
+}
+
+void write_text(const fs::path& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary);
+  out << text;
+  if (!out) throw std::runtime_error("cannot write " + path.string());
+}
+
+}  // namespace
+
+SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const SimulateOptions& opt) {
+  SimulateResult result;
+  const sim::MeasureBaseline baseline = sim::measure_baseline(m);
+  sim::State state = sim::initial_state(m);
+  const long steps = std::lround(m.integrator.duration / m.integrator.time_step);
+  const long ei_step = std::lround(m.activation.end_inspiration() / m.integrator.time_step);
+
+  // Files go to a hidden folder first and move into out_dir only when the run succeeds.
+  fs::path partial;
+  if (!opt.out_dir.empty()) {
+    fs::create_directories(opt.out_dir);
+    partial = fs::path(opt.out_dir) / (".partial-" + std::to_string(::getpid()));
+    fs::remove_all(partial);
+    fs::create_directories(partial);
+  }
+  std::ofstream csv;
+  if (!partial.empty()) {
+    csv.open(partial / "monitors.csv");
+    csv << csv_header(m) << '\n';
+  }
+  std::vector<io::PvdEntry> frames;
+  auto write_frame = [&](const std::string& name) {
+    if (partial.empty() || !opt.frames) return;
+    io::write_vtp((partial / name).string(), frame_surface(m, state));
+  };
+
+  std::vector<double> max_rel_error(m.volumes.size(), 0.0);
+  auto track_volumes = [&]() {
+    for (size_t v = 0; v < m.volumes.size(); ++v) {
+      if (!m.volumes[v].constrained) continue;
+      const auto& vol = m.volumes[v];
+      const double target = vol.rest * (vol.rest_scale ? vol.rest_scale->at(state.t) : 1.0);
+      const double now = sim::volume_of(m, vol, state.x);
+      max_rel_error[v] = std::max(max_rel_error[v], std::abs(now - target) / target);
+    }
+  };
+  auto record = [&](long k) {
+    const sim::Sample s = sim::sample(m, state, baseline);
+    if (k == ei_step) result.end_inspiration = s;
+    if (csv.is_open() && (k % m.output.monitor_every == 0 || k == steps)) csv << csv_row(s) << '\n';
+    if (opt.frames && m.output.frame_every > 0 && (k % m.output.frame_every == 0 || k == steps)) {
+      char name[32];
+      std::snprintf(name, sizeof name, "frame_%06ld.vtp", k);
+      write_frame(name);
+      frames.push_back({state.t, name});
+    }
+    if (k == ei_step) write_frame("end_inspiration.vtp");
+    return s;
+  };
+
+  record(0);
+  double wall = 0;
+  long k = 0;
+  double next_progress = 1;
+  while (k < steps) {
+    const auto t0 = std::chrono::steady_clock::now();
+    result.status = sim::step(m, state);
+    wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ++k;
+    if (!result.status.ok()) break;
+    track_volumes();
+    result.final = record(k);
+    if (opt.progress && state.t >= next_progress) {
+      std::cerr << "simulate: t = " << state.t << " s of " << m.integrator.duration << " s\n";
+      next_progress += 1;
+    }
+  }
+  if (steps == 0) result.final = sim::sample(m, state, baseline);
+  result.wall_s = wall;
+  result.steps = k;
+
+  const bool stable = result.status.ok();
+  json volumes = json::object();
+  for (size_t v = 0; v < m.volumes.size(); ++v) {
+    json j = {{"rest_mm3", m.volumes[v].rest},
+              {"final_mm3", result.final.volumes.empty() ? m.volumes[v].rest : result.final.volumes[v]},
+              {"constrained", m.volumes[v].constrained}};
+    if (m.volumes[v].constrained) j["max_rel_error"] = max_rel_error[v];
+    if (!result.end_inspiration.volumes.empty()) j["end_inspiration_mm3"] = result.end_inspiration.volumes[v];
+    volumes[m.volumes[v].name] = j;
+  }
+  json& sum = result.summary;
+  sum = {{"scene", scene.spec.name},
+         {"steps", k},
+         {"substeps", m.substeps},
+         {"wall_s", wall},
+         {"steps_per_s", wall > 0 ? k / wall : 0.0},
+         {"substeps_per_s", wall > 0 ? k * double(m.substeps) / wall : 0.0},
+         {"particles", m.n},
+         {"moving_particles", [&] { int c = 0; for (double w : m.inv_mass) c += w > 0; return c; }()},
+         {"stable", stable},
+         {"end_inspiration_s", m.activation.end_inspiration()},
+         {"volumes", volumes},
+         {"measures", measures_json(result.end_inspiration.measures)},
+         {"measures_final", measures_json(result.final.measures)},
+         {"max_displacement_mm", result.final.max_displacement},
+         {"parameters", parameters_json(scene, m)},
+         {"notes", [&] { auto n = scene.notes; n.insert(n.end(), m.notes.begin(), m.notes.end()); return n; }()}};
+  if (!stable) sum["error"] = result.status.message;
+
+  if (!opt.out_dir.empty()) {
+    csv.close();
+    const fs::path out(opt.out_dir);
+    if (stable) {
+      if (opt.frames && !frames.empty()) io::write_pvd((partial / "frames.pvd").string(), frames);
+      write_text(partial / "summary.json", sum.dump(2) + "\n");
+      for (const auto& entry : fs::directory_iterator(partial))
+        fs::rename(entry.path(), out / entry.path().filename());
+    } else {
+      write_text(partial / "summary.json", sum.dump(2) + "\n");
+      fs::rename(partial / "summary.json", out / "summary.json");
+    }
+    fs::remove_all(partial);
+  }
+  return result;
+}
+
+}  // namespace phrenic::pipeline

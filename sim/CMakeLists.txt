@@ -1,0 +1,11 @@
+add_library(phrenic_sim
+  geometry.cpp
+  volume.cpp
+  shape_memory.cpp
+  activation.cpp
+  compile.cpp
+  step.cpp
+  monitors.cpp
+)
+target_include_directories(phrenic_sim PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(phrenic_sim PUBLIC Eigen3::Eigen)

@@ -1,0 +1,524 @@
+// compile(): scene spec → immutable Model. Every check of the spec happens here, once, with a
+// message that names the key or particle; the step itself never validates.
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "sim/geometry.hpp"
+#include "sim/model.hpp"
+#include "sim/shape_memory.hpp"
+#include "sim/step.hpp"
+#include "sim/volume.hpp"
+
+namespace phrenic::sim {
+
+namespace {
+
+template <typename... Parts>
+[[noreturn]] void fail(const Parts&... parts) {
+  std::ostringstream out;
+  (out << ... << parts);
+  throw CompileError(out.str());
+}
+
+// Lookups the compiler shares: components by name, particles by id.
+struct Index {
+  const GeometrySpec& geometry;
+  std::map<std::string, int> component;
+  std::map<int, int> particle;
+
+  explicit Index(const GeometrySpec& g) : geometry(g) {
+    for (size_t c = 0; c < g.components.size(); ++c) component[g.components[c].name] = int(c);
+    for (size_t p = 0; p < g.ids.size(); ++p) particle[g.ids[p]] = int(p);
+  }
+  const GeometrySpec::Component& named(const std::string& name, const std::string& where) const {
+    auto it = component.find(name);
+    if (it == component.end()) {
+      std::string known;
+      for (const auto& [k, v] : component) known += (known.empty() ? "" : ", ") + ("'" + k + "'");
+      fail(where, ": no component named '", name, "' (the geometry has ", known, ")");
+    }
+    return geometry.components[it->second];
+  }
+  int by_id(int id, const std::string& where) const {
+    auto it = particle.find(id);
+    if (it == particle.end()) fail(where, ": no particle with id ", id);
+    return it->second;
+  }
+};
+
+// Particles on an edge used by exactly one triangle of tris.
+std::set<int> boundary_particles(const std::vector<Tri>& tris) {
+  std::set<int> out;
+  for (const auto& [edge, count] : edge_counts(tris))
+    if (count == 1) out.insert({edge.first, edge.second});
+  return out;
+}
+
+// Cleaned-up triangles of a component (no degenerate or repeated triangles).
+std::vector<Tri> clean_triangles(const GeometrySpec::Component& c, std::vector<std::string>* notes) {
+  std::vector<Tri> tris = c.triangles;
+  const int dropped = drop_degenerate_and_duplicate(tris);
+  if (dropped && notes)
+    notes->push_back("component '" + c.name + "': dropped " + std::to_string(dropped) +
+                     " degenerate or repeated triangles");
+  return tris;
+}
+
+std::vector<int> resolve(const Index& index, const Selection& s, const std::string& where) {
+  const GeometrySpec& g = index.geometry;
+  std::set<int> chosen;
+  std::vector<Tri> tris;
+  if (s.components.empty() && s.ids.empty()) {
+    for (int p = 0; p < int(g.positions.size()); ++p) chosen.insert(p);
+    for (const auto& c : g.components) {
+      auto t = clean_triangles(c, nullptr);
+      tris.insert(tris.end(), t.begin(), t.end());
+    }
+  }
+  for (const auto& name : s.components) {
+    const auto& c = index.named(name, where);
+    chosen.insert(c.particles.begin(), c.particles.end());
+    for (const auto& t : c.triangles) chosen.insert(t.begin(), t.end());
+    for (const auto& e : c.segments) chosen.insert(e.begin(), e.end());
+    auto t = clean_triangles(c, nullptr);
+    tris.insert(tris.end(), t.begin(), t.end());
+  }
+  for (int id : s.ids) chosen.insert(index.by_id(id, where));
+  if (s.boundary_only) {
+    drop_degenerate_and_duplicate(tris);
+    const std::set<int> rim = boundary_particles(tris);
+    std::set<int> kept;
+    for (int p : chosen)
+      if (rim.count(p)) kept.insert(p);
+    chosen = kept;
+  }
+  std::vector<int> out;
+  for (int p : chosen) {
+    const Vec3& x = g.positions[p];
+    if ((x.array() >= s.min.array()).all() && (x.array() <= s.max.array()).all()) out.push_back(p);
+  }
+  return out;
+}
+
+void check_geometry(const GeometrySpec& g) {
+  const size_t n = g.positions.size();
+  if (n == 0) fail("geometry: no particles");
+  if (g.ids.size() != n || g.masses.size() != n)
+    fail("geometry: ", n, " positions but ", g.ids.size(), " ids and ", g.masses.size(), " masses");
+  for (size_t p = 0; p < n; ++p)
+    if (!g.positions[p].allFinite()) fail("geometry: particle id ", g.ids[p], " has a non-finite position");
+  std::set<int> ids(g.ids.begin(), g.ids.end());
+  if (ids.size() != n) fail("geometry: particle ids are not unique");
+  auto in_range = [&](int p, const std::string& c) {
+    if (p < 0 || size_t(p) >= n) fail("geometry: component '", c, "' refers to particle ", p, " of ", n);
+  };
+  for (const auto& c : g.components) {
+    for (int p : c.particles) in_range(p, c.name);
+    for (const auto& t : c.triangles) for (int p : t) in_range(p, c.name);
+    for (const auto& s : c.segments) for (int p : s) in_range(p, c.name);
+  }
+}
+
+void check_table(const Table& t, const std::string& where, double lo, double hi) {
+  if (t.points.empty()) fail(where, ": a table needs at least one (t, value) point");
+  for (size_t i = 0; i < t.points.size(); ++i) {
+    const auto& p = t.points[i];
+    if (!std::isfinite(p[0]) || !std::isfinite(p[1])) fail(where, ": point ", i, " is not finite");
+    if (i && !(p[0] > t.points[i - 1][0])) fail(where, ": times must increase (point ", i, ")");
+    if (p[1] < lo || p[1] > hi) fail(where, ": value ", p[1], " at point ", i, " is outside [", lo, ", ", hi, "]");
+  }
+}
+
+void check_parameters(const SceneSpec& s) {
+  const auto& in = s.integrator;
+  if (!(in.time_step > 0) || !std::isfinite(in.time_step)) fail("integrator.time_step: ", in.time_step, " is not > 0");
+  if (!(in.duration >= 0) || !std::isfinite(in.duration)) fail("integrator.duration: ", in.duration, " is not >= 0");
+  if (!(in.damping >= 0) || !std::isfinite(in.damping)) fail("integrator.damping: ", in.damping, " is not >= 0");
+  if (!(in.safety > 0 && in.safety <= 1)) fail("integrator.safety: ", in.safety, " is not in (0, 1]");
+  if (in.max_substeps < 1) fail("integrator.max_substeps: ", in.max_substeps, " is not >= 1");
+  if (!s.gravity.allFinite()) fail("gravity: not finite");
+  const auto& a = s.activation;
+  if (a.table) check_table(*a.table, "activation.table", 0, 1);
+  if (!(a.rise_s >= 0 && a.fast_fall_s >= 0 && a.slow_fall_s >= 0))
+    fail("activation: durations must be >= 0");
+  if (!(a.fast_fall_to >= 0 && a.fast_fall_to <= 1)) fail("activation.fast_fall_to: ", a.fast_fall_to, " is not in [0, 1]");
+  if (s.output.frame_every < 0 || s.output.monitor_every < 1)
+    fail("output: frame_every must be >= 0 and monitor_every >= 1");
+}
+
+// Per-particle kind, stiffness and mass from the materials; particles no material names stay
+// held (they are not simulated).
+void assign_materials(const SceneSpec& s, const Index& index, Model& m) {
+  const auto& g = s.geometry;
+  m.kind.assign(m.n, Kind::Rigid);
+  std::vector<double> k(m.n, 0), mass(g.masses);
+  std::vector<char> covered(m.n, 0);
+  std::set<std::string> named;
+  auto rank = [](Kind kind) { return kind == Kind::Rigid ? 2 : kind == Kind::Muscular ? 1 : 0; };
+  for (const auto& mat : s.materials) {
+    const std::string where = "materials." + mat.component;
+    if (!named.insert(mat.component).second) fail(where, ": given twice");
+    if (!(mat.k_elasticity >= 0) || !std::isfinite(mat.k_elasticity)) fail(where, ".k_elasticity: ", mat.k_elasticity, " is not >= 0");
+    if (mat.particle_mass && !(*mat.particle_mass > 0)) fail(where, ".mass: ", *mat.particle_mass, " is not > 0");
+    Selection all;
+    all.components = {mat.component};
+    for (int p : resolve(index, all, where)) {
+      // A particle shared by components: rigid wins, then muscular; the stiffer k is kept.
+      if (!covered[p] || rank(mat.kind) > rank(m.kind[p])) m.kind[p] = mat.kind;
+      covered[p] = 1;
+      k[p] = std::max(k[p], mat.k_elasticity);
+      if (mat.particle_mass) mass[p] = *mat.particle_mass;
+    }
+  }
+  int uncovered = 0;
+  for (int p = 0; p < m.n; ++p) uncovered += !covered[p];
+  if (uncovered) m.notes.push_back(std::to_string(uncovered) + " particles belong to no material and are held");
+
+  for (const auto& region : s.stiffness) {
+    if (!(region.factor >= 0) || !std::isfinite(region.factor)) fail("stiffness.", region.name, ".factor: ", region.factor, " is not >= 0");
+    for (int p : resolve(index, region.where, "stiffness." + region.name)) k[p] *= region.factor;
+  }
+
+  m.mass.resize(m.n);
+  m.inv_mass.assign(m.n, 0);
+  m.free_axes.assign(m.n, Vec3::Zero());
+  for (int p = 0; p < m.n; ++p) {
+    const bool simulated = covered[p] && m.kind[p] != Kind::Rigid;
+    if (simulated && !(mass[p] > 0 && std::isfinite(mass[p])))
+      fail("particle id ", g.ids[p], ": no positive mass (give the file's masses or materials.<component>.mass)");
+    m.mass[p] = std::isfinite(mass[p]) ? mass[p] : 0;
+    if (simulated) {
+      m.inv_mass[p] = 1 / mass[p];
+      m.free_axes[p] = Vec3::Ones();
+    }
+  }
+  m.shape.k = k;   // per particle for now; compacted to the elastic particles later
+}
+
+// Shape memory over the triangles and segments of the non-rigid components.
+void compile_shape_memory(const SceneSpec& s, Model& m) {
+  std::vector<Tri> tris;
+  std::vector<std::array<int, 2>> segments;
+  for (const auto& mat : s.materials) {
+    if (mat.kind == Kind::Rigid) continue;
+    for (const auto& c : s.geometry.components)
+      if (c.name == mat.component) {
+        auto t = clean_triangles(c, &m.notes);
+        tris.insert(tris.end(), t.begin(), t.end());
+        segments.insert(segments.end(), c.segments.begin(), c.segments.end());
+      }
+  }
+  drop_degenerate_and_duplicate(tris);
+  if (!orient_consistently(tris)) m.notes.push_back("elastic surfaces are not orientable: some neighbourhoods are unordered");
+  const Neighbourhoods nb = one_rings(m.n, tris, segments);
+
+  const std::vector<double> k = m.shape.k;
+  Model::ShapeMemory& sm = m.shape;
+  sm = {};
+  sm.offset.push_back(0);
+  int fallbacks = 0, unordered = 0, isolated = 0;
+  std::vector<const Vec3*> q;
+  for (int p = 0; p < m.n; ++p) {
+    if (m.kind[p] == Kind::Rigid || m.free_axes[p].isZero()) continue;
+    const int begin = nb.offset[p], count = nb.offset[p + 1] - begin;
+    if (count == 0 || k[p] == 0) {
+      isolated += count == 0;
+      continue;
+    }
+    q.clear();
+    for (int i = 0; i < count; ++i) q.push_back(&m.rest[nb.neighbours[begin + i]]);
+    const int ref = choose_reference(q.data(), count);
+    LocalFrame f;
+    const bool full = neighbourhood_frame(q.data(), count, ref, f);
+    const Vec3 g = full ? f.g : neighbourhood_centre(q.data(), count);
+    const Vec3 d = m.rest[p] - g;
+    sm.particle.push_back(p);
+    sm.neighbours.insert(sm.neighbours.end(), nb.neighbours.begin() + begin, nb.neighbours.begin() + begin + count);
+    sm.offset.push_back(int(sm.neighbours.size()));
+    sm.ref.push_back(ref);
+    sm.local.push_back(full ? Vec3(d.dot(f.t1), d.dot(f.t2), d.dot(f.n)) : Vec3::Zero());
+    sm.gamma0.push_back(d.norm());
+    sm.k.push_back(k[p]);
+    sm.full_frame.push_back(full ? 1 : 0);
+    fallbacks += !full;
+    unordered += !nb.ordered[p] && count >= 3;
+  }
+  if (fallbacks) m.notes.push_back(std::to_string(fallbacks) + " particles with fewer than three or collinear neighbours use distance memory");
+  if (unordered) m.notes.push_back(std::to_string(unordered) + " particles have a non-manifold fan: neighbours taken in index order");
+  if (isolated) m.notes.push_back(std::to_string(isolated) + " free particles have no neighbours and feel no elastic force");
+}
+
+void compile_fibres(const SceneSpec& s, const Index& index, Model& m) {
+  if (!s.fibres) return;
+  const FibreSpec& fs = *s.fibres;
+  if (!(fs.k_muscle >= 0) || !std::isfinite(fs.k_muscle)) fail("fibres.k_muscle: ", fs.k_muscle, " is not >= 0");
+  std::set<std::array<int, 2>> ends;
+  for (size_t i = 0; i < fs.pairs.size(); ++i) {
+    const std::string where = "fibres.pairs[" + std::to_string(i) + "]";
+    const int a = index.by_id(fs.pairs[i][0], where), b = index.by_id(fs.pairs[i][1], where);
+    if (a == b) fail(where, ": a fibre joins two different particles");
+    ends.insert({a, b});
+  }
+  if (fs.generate) {
+    const auto& gen = *fs.generate;
+    const auto& c = index.named(gen.component, "fibres.generate.component");
+    if (!(gen.axis.norm() > 0)) fail("fibres.generate.axis: zero vector");
+    if (!(gen.max_angle_deg >= 0 && gen.max_angle_deg <= 90)) fail("fibres.generate.max_angle_deg: ", gen.max_angle_deg, " is not in [0, 90]");
+    const auto ins = resolve(index, gen.insertion, "fibres.generate.insertion");
+    const std::set<int> insertion(ins.begin(), ins.end());
+    std::set<int> excluded;
+    if (gen.exclude) {
+      const auto ex = resolve(index, *gen.exclude, "fibres.generate.exclude");
+      excluded.insert(ex.begin(), ex.end());
+    }
+    const Vec3 axis = gen.axis.normalized();
+    const double cos_max = std::cos(gen.max_angle_deg * M_PI / 180);
+    for (const auto& [edge, count] : edge_counts(clean_triangles(c, nullptr))) {
+      (void)count;
+      auto [a, b] = edge;
+      if (excluded.count(a) || excluded.count(b)) continue;
+      if (insertion.count(a) == insertion.count(b)) continue;
+      if (insertion.count(a)) std::swap(a, b);   // a moves, b is the insertion
+      const Vec3 d = m.rest[b] - m.rest[a];
+      if (std::abs(d.normalized().dot(axis)) >= cos_max) ends.insert({a, b});
+    }
+  }
+  if (ends.empty()) fail("fibres: the scene asks for fibres but none were found (check fibres.generate)");
+  for (const auto& e : ends) {
+    m.fibres.ends.push_back(e);
+    m.fibres.k.push_back(fs.k_muscle);
+    m.fibres.scale.push_back(1);
+    m.fibres.rest_length.push_back((m.rest[e[0]] - m.rest[e[1]]).norm());
+  }
+  for (size_t i = 0; i < fs.activation_scale.size(); ++i) {
+    const auto& sc = fs.activation_scale[i];
+    const std::string where = "fibres.activation_scale[" + std::to_string(i) + "]";
+    if (!(sc.factor >= 0 && sc.factor <= 1)) fail(where, ".factor: ", sc.factor, " is not in [0, 1]");
+    const auto sel = resolve(index, sc.where, where);
+    const std::set<int> chosen(sel.begin(), sel.end());
+    for (size_t f = 0; f < m.fibres.size(); ++f)
+      if (chosen.count(m.fibres.ends[f][0]) || chosen.count(m.fibres.ends[f][1])) m.fibres.scale[f] *= sc.factor;
+  }
+}
+
+void compile_volumes(const SceneSpec& s, const Index& index, Model& m) {
+  std::set<std::string> names;
+  for (const auto& vs : s.volumes) {
+    const std::string where = "volumes." + vs.name;
+    if (!names.insert(vs.name).second) fail(where, ": given twice");
+    if (vs.components.empty()) fail(where, ".components: empty");
+    Model::Volume v;
+    v.name = vs.name;
+    v.constrained = vs.constrained;
+    for (const auto& name : vs.components) {
+      auto t = clean_triangles(index.named(name, where + ".components"), nullptr);
+      v.triangles.insert(v.triangles.end(), t.begin(), t.end());
+    }
+    drop_degenerate_and_duplicate(v.triangles);
+    if (!orient_consistently(v.triangles)) fail(where, ": the surface is not orientable");
+    if (vs.cap_apex && vs.cap_plane) fail(where, ": give cap_apex or cap_plane, not both");
+    if (vs.cap_plane) {
+      if (vs.constrained) fail(where, ": a plane-capped volume can be monitored, not constrained");
+      const int p = index.by_id(*vs.cap_plane, where + ".cap_plane");
+      v.plane_cap = true;
+      v.top = s.measures.superior.normalized().dot(m.rest[p]);
+      m.notes.push_back("volume '" + vs.name + "': closed by walls along the superior axis up to the plane through particle id " + std::to_string(*vs.cap_plane));
+    } else if (vs.cap_apex) {
+      // Close every boundary loop with a fan of triangles to the apex particle.
+      const int apex = index.by_id(*vs.cap_apex, where + ".cap_apex");
+      std::vector<std::vector<int>> loops;
+      if (!boundary_loops(v.triangles, loops)) fail(where, ": its boundary is not a set of simple loops, so it cannot be capped");
+      for (const auto& loop : loops)
+        for (size_t i = 0; i < loop.size(); ++i) {
+          const int a = loop[i], b = loop[(i + 1) % loop.size()];
+          if (a == apex || b == apex) fail(where, ".cap_apex: particle id ", *vs.cap_apex, " lies on the boundary it should cap");
+          v.triangles.push_back({b, a, apex});
+        }
+      m.notes.push_back("volume '" + vs.name + "': closed " + std::to_string(loops.size()) + " boundary loop(s) with a fan to particle id " + std::to_string(*vs.cap_apex));
+    }
+    int open = 0, nonmanifold = 0;
+    for (const auto& [edge, count] : edge_counts(v.triangles)) {
+      open += count == 1;
+      nonmanifold += count > 2;
+    }
+    if (nonmanifold || (open && !v.plane_cap))
+      fail(where, ": the surface is not closed (", open, " boundary edges, ", nonmanifold, " non-manifold edges); add components, cap_apex or cap_plane");
+    v.rest = volume_of(m, v, m.rest);
+    if (v.rest < 0) {
+      for (auto& t : v.triangles) std::swap(t[1], t[2]);
+      v.rest = -v.rest;
+    }
+    if (!(v.rest > 0)) fail(where, ": zero volume");
+    if (!(vs.elastance >= 0) || !std::isfinite(vs.elastance)) fail(where, ".elastance: ", vs.elastance, " is not >= 0");
+    if (!std::isfinite(vs.pressure)) fail(where, ".pressure: not finite");
+    if ((vs.elastance > 0 || vs.pressure != 0) && vs.constrained)
+      fail(where, ": a constrained volume takes no pressure or elastance (its volume does not change)");
+    v.elastance = vs.elastance;
+    v.pressure = vs.pressure;
+    std::set<int> used;
+    for (const auto& t : v.triangles) used.insert(t.begin(), t.end());
+    v.particles.assign(used.begin(), used.end());
+    if (vs.rest_scale) {
+      check_table(*vs.rest_scale, where + ".rest_scale", 1e-3, 1e3);
+      v.rest_scale = vs.rest_scale;
+    }
+    if (v.constrained) {
+      bool movable = false;
+      for (int p : v.particles) movable = movable || !m.free_axes[p].isZero();
+      if (!movable) m.notes.push_back("volume '" + vs.name + "' is constrained but all its particles are held");
+    }
+    m.any_constrained = m.any_constrained || v.constrained;
+    m.volumes.push_back(std::move(v));
+  }
+}
+
+void compile_boundaries(const SceneSpec& s, const Index& index, Model& m) {
+  for (size_t i = 0; i < s.boundaries.size(); ++i) {
+    const auto& b = s.boundaries[i];
+    const std::string where = "boundaries." + (b.name.empty() ? std::to_string(i) : b.name);
+    check_table(b.value, where + ".value", -kInf, kInf);
+    if (!b.direction.allFinite()) fail(where, ".direction: not finite");
+    const int table = int(m.tables.size());
+    m.tables.push_back(b.value);
+    const auto particles = resolve(index, b.where, where);
+    if (particles.empty()) fail(where, ": selects no particle");
+    for (int p : particles) {
+      if (b.type == BoundarySpec::Type::Displacement) {
+        for (int axis = 0; axis < 3; ++axis) {
+          if (!b.imposed[axis]) continue;
+          m.imposed.push_back({p, axis, table, b.direction[axis]});
+          m.free_axes[p][axis] = 0;
+        }
+      } else {
+        Model::Focal f{p, b.direction, -1, table, b.type == BoundarySpec::Type::Acceleration};
+        if (b.toward) f.toward = index.by_id(*b.toward, where + ".toward");
+        m.focal.push_back(f);
+      }
+    }
+  }
+  // A particle held on every axis does not move: it takes no part in the dynamics.
+  double largest = 0;
+  for (int p = 0; p < m.n; ++p) {
+    if (m.free_axes[p].isZero()) m.inv_mass[p] = 0;
+    largest = std::max(largest, m.inv_mass[p]);
+  }
+  m.projection_weight.resize(m.n);
+  for (int p = 0; p < m.n; ++p)
+    m.projection_weight[p] = largest > 0 ? Vec3(m.free_axes[p] * (m.inv_mass[p] / largest)) : Vec3::Zero();
+}
+
+void compile_measures(const SceneSpec& s, const Index& index, Model& m) {
+  m.measures = s.measures;
+  if (!(s.measures.superior.norm() > 0) || !(s.measures.left.norm() > 0)) fail("measures: axes must be non-zero");
+  m.measures.superior.normalize();
+  m.measures.left.normalize();
+  if (!s.measures.diaphragm.empty()) {
+    Selection sel;
+    sel.components = {s.measures.diaphragm};
+    m.diaphragm = resolve(index, sel, "measures.diaphragm");
+  }
+  if (!s.measures.pulmonary_volume.empty()) {
+    for (size_t v = 0; v < m.volumes.size(); ++v)
+      if (m.volumes[v].name == s.measures.pulmonary_volume) m.pulmonary = int(v);
+    if (m.pulmonary < 0) fail("measures.pulmonary_volume: no volume named '", s.measures.pulmonary_volume, "'");
+  }
+}
+
+// The substep from the explicit stability bound h < 2/ω, with the scene's safety factor.
+void compile_stability(Model& m) {
+  double a_max = 0;
+  if (m.activation.table) {
+    for (const auto& p : m.activation.table->points) a_max = std::max(a_max, p[1]);
+  } else {
+    a_max = 1;
+  }
+  m.omega_max = estimate_omega_max(m, m.rest, m.fibres.size() ? a_max : 0);
+  const double dt = m.integrator.time_step;
+  if (m.omega_max > 0) {
+    m.stable_step = m.integrator.safety * 2 / m.omega_max;
+    const double needed = std::ceil(dt / m.stable_step);
+    if (needed > m.integrator.max_substeps) {
+      fail("integrator.time_step: ", dt, " s needs ", needed, " substeps for stability (largest stable substep ",
+           m.stable_step, " s from ω_max = ", m.omega_max, " 1/s, i.e. the stiffest k/m); lower time_step, lower k or raise max_substeps (", m.integrator.max_substeps, ")");
+    }
+    m.substeps = std::max(1, int(needed));
+  } else {
+    m.stable_step = kInf;
+    m.substeps = 1;
+  }
+}
+
+}  // namespace
+
+double volume_of(const Model& m, const Model::Volume& v, const std::vector<Vec3>& x) {
+  if (v.plane_cap) return plane_capped_volume(x, v.triangles, m.measures.superior, v.top);
+  return mesh_volume(x, v.triangles, reference_point(x, v.triangles));
+}
+
+void add_volume_gradient(const Model& m, const Model::Volume& v, const std::vector<Vec3>& x,
+                         double scale, std::vector<Vec3>& grad) {
+  if (v.plane_cap) {
+    plane_capped_gradient(x, v.triangles, m.measures.superior, v.top, scale, grad);
+    return;
+  }
+  const Vec3 o = reference_point(x, v.triangles);
+  for (const auto& t : v.triangles) {
+    const Vec3 a = x[t[0]] - o, b = x[t[1]] - o, c = x[t[2]] - o;
+    grad[t[0]] += (scale / 6) * b.cross(c);
+    grad[t[1]] += (scale / 6) * c.cross(a);
+    grad[t[2]] += (scale / 6) * a.cross(b);
+  }
+}
+
+Model compile(const SceneSpec& spec) {
+  check_geometry(spec.geometry);
+  check_parameters(spec);
+  const Index index(spec.geometry);
+  Model m;
+  m.n = int(spec.geometry.positions.size());
+  m.rest = spec.geometry.positions;
+  m.ids = spec.geometry.ids;
+  m.gravity = spec.gravity;
+  m.activation = spec.activation;
+  m.integrator = spec.integrator;
+  m.output = spec.output;
+  Vec3 lo = m.rest[0], hi = m.rest[0];
+  for (const auto& x : m.rest) {
+    lo = lo.cwiseMin(x);
+    hi = hi.cwiseMax(x);
+  }
+  m.size = std::max((hi - lo).norm(), 1e-12);
+
+  assign_materials(spec, index, m);
+  compile_boundaries(spec, index, m);
+  compile_shape_memory(spec, m);
+  compile_fibres(spec, index, m);
+  m.measures = spec.measures;
+  m.measures.superior = spec.measures.superior.normalized();
+  compile_volumes(spec, index, m);
+  compile_measures(spec, index, m);
+  for (const auto& c : spec.geometry.components) {
+    auto t = clean_triangles(c, nullptr);
+    m.surface.insert(m.surface.end(), t.begin(), t.end());
+    m.lines.insert(m.lines.end(), c.segments.begin(), c.segments.end());
+  }
+  drop_degenerate_and_duplicate(m.surface);
+  compile_stability(m);
+  return m;
+}
+
+State initial_state(const Model& model) {
+  State s;
+  s.x = model.rest;
+  s.v.assign(model.n, Vec3::Zero());
+  s.force.assign(model.n, Vec3::Zero());
+  s.previous.assign(model.n, Vec3::Zero());
+  s.scratch.assign(model.n, Vec3::Zero());
+  apply_boundary_conditions(model, 0, s.x);
+  return s;
+}
+
+}  // namespace phrenic::sim

@@ -1,0 +1,95 @@
+#include "sim/monitors.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "sim/volume.hpp"
+
+namespace phrenic::sim {
+
+namespace {
+
+struct Shape {
+  double volume = 0, fibre_length = 0, height = -kInf, height_left = -kInf, height_right = -kInf;
+  double width = 0;
+  double volume_left = 0, volume_right = 0;
+};
+
+// Is the rest position on the left of the diaphragm's rest centroid?
+bool on_left(const Model& m, const Vec3& rest, const Vec3& centre) {
+  return m.measures.left.dot(rest - centre) > 0;
+}
+
+// The quantities the measures compare, for positions x.
+Shape shape_of(const Model& m, const std::vector<Vec3>& x) {
+  Shape s;
+  if (m.pulmonary >= 0) {
+    s.volume = volume_of(m, m.volumes[m.pulmonary], x);
+  }
+  for (size_t f = 0; f < m.fibres.size(); ++f)
+    s.fibre_length += (x[m.fibres.ends[f][0]] - x[m.fibres.ends[f][1]]).norm();
+  if (m.fibres.size()) s.fibre_length /= double(m.fibres.size());
+  if (m.diaphragm.empty()) return s;
+  Vec3 centre = Vec3::Zero();
+  for (int p : m.diaphragm) centre += m.rest[p];
+  centre /= double(m.diaphragm.size());
+  if (m.pulmonary >= 0 && m.volumes[m.pulmonary].plane_cap) {
+    const auto& v = m.volumes[m.pulmonary];
+    for (const auto& t : v.triangles) {
+      const double part = plane_capped_volume(x, {t}, m.measures.superior, v.top);
+      const Vec3 rest_centroid = (m.rest[t[0]] + m.rest[t[1]] + m.rest[t[2]]) / 3;
+      (on_left(m, rest_centroid, centre) ? s.volume_left : s.volume_right) += part;
+    }
+  }
+  double lo = kInf, hi = -kInf;
+  for (int p : m.diaphragm) {
+    const double h = m.measures.superior.dot(x[p]);
+    s.height = std::max(s.height, h);
+    if (on_left(m, m.rest[p], centre)) s.height_left = std::max(s.height_left, h);
+    else s.height_right = std::max(s.height_right, h);
+    if (m.inv_mass[p] > 0) {
+      const double w = m.measures.left.dot(x[p]);
+      lo = std::min(lo, w);
+      hi = std::max(hi, w);
+    }
+  }
+  s.width = hi > lo ? hi - lo : 0;
+  return s;
+}
+
+}  // namespace
+
+MeasureBaseline measure_baseline(const Model& m) {
+  const Shape s = shape_of(m, m.rest);
+  return {s.volume, s.fibre_length, s.height, s.height_left, s.height_right, s.width,
+          s.volume_left, s.volume_right};
+}
+
+Sample sample(const Model& m, const State& st, const MeasureBaseline& b) {
+  Sample out;
+  out.t = st.t;
+  out.activation = m.activation.at(st.t);
+  for (int p = 0; p < m.n; ++p) {
+    out.kinetic_energy += 0.5 * m.mass[p] * st.v[p].squaredNorm();
+    out.max_displacement = std::max(out.max_displacement, (st.x[p] - m.rest[p]).norm());
+  }
+  for (const auto& v : m.volumes) out.volumes.push_back(volume_of(m, v, st.x));
+  const Shape s = shape_of(m, st.x);
+  Measures& ms = out.measures;
+  if (m.pulmonary >= 0) {
+    ms.delta_V_ml = (s.volume - b.volume) / 1000;
+    ms.delta_V_percent = 100 * (s.volume - b.volume) / b.volume;
+    ms.delta_V_left_ml = (s.volume_left - b.volume_left) / 1000;
+    ms.delta_V_right_ml = (s.volume_right - b.volume_right) / 1000;
+  }
+  if (m.fibres.size()) ms.delta_L_mm = b.fibre_length - s.fibre_length;
+  if (!m.diaphragm.empty()) {
+    ms.delta_H_mm = b.height - s.height;
+    ms.delta_H_left_mm = std::isfinite(b.height_left) ? b.height_left - s.height_left : 0;
+    ms.delta_H_right_mm = std::isfinite(b.height_right) ? b.height_right - s.height_right : 0;
+    ms.delta_R_mm = s.width - b.width;
+  }
+  return out;
+}
+
+}  // namespace phrenic::sim

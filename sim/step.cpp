@@ -1,0 +1,220 @@
+#include "sim/step.hpp"
+
+#include <cmath>
+#include <random>
+#include <sstream>
+
+#include "sim/shape_memory.hpp"
+#include "sim/volume.hpp"
+
+namespace phrenic::sim {
+
+namespace {
+
+// Shape memory: k (P_minE − P) on P, its reaction shared equally by the neighbours.
+void shape_memory_forces(const Model& m, const std::vector<Vec3>& x, std::vector<Vec3>& f) {
+  const auto& sm = m.shape;
+  const Vec3* q[64];
+  std::vector<const Vec3*> q_large;
+  for (size_t e = 0; e < sm.size(); ++e) {
+    const int p = sm.particle[e];
+    const int begin = sm.offset[e], count = sm.offset[e + 1] - begin;
+    const Vec3** nbr = q;
+    if (count > 64) {
+      q_large.resize(count);
+      nbr = q_large.data();
+    }
+    for (int i = 0; i < count; ++i) nbr[i] = &x[sm.neighbours[begin + i]];
+    LocalFrame frame;
+    Vec3 target;
+    if (sm.full_frame[e] && neighbourhood_frame(nbr, count, sm.ref[e], frame)) {
+      target = shape_target(frame, sm.local[e]);
+    } else {
+      target = distance_target(neighbourhood_centre(nbr, count), x[p], sm.gamma0[e]);
+    }
+    const Vec3 force = sm.k[e] * (target - x[p]);
+    f[p] += force;
+    const Vec3 share = force / count;
+    for (int i = 0; i < count; ++i) f[sm.neighbours[begin + i]] -= share;
+  }
+}
+
+// Muscle fibres: A s k (P_j − P_i) on i, the opposite on j.
+void fibre_forces(const Model& m, const std::vector<Vec3>& x, double a, std::vector<Vec3>& f) {
+  const auto& fb = m.fibres;
+  for (size_t e = 0; e < fb.size(); ++e) {
+    const int i = fb.ends[e][0], j = fb.ends[e][1];
+    const Vec3 force = (a * fb.scale[e] * fb.k[e]) * (x[j] - x[i]);
+    f[i] += force;
+    f[j] -= force;
+  }
+}
+
+// Pressure in the cavities, p = pressure A − elastance (V − V0), on their surfaces: f = p ∂V/∂x.
+void pressure_forces(const Model& m, const std::vector<Vec3>& x, double a, std::vector<Vec3>& f) {
+  for (const auto& v : m.volumes) {
+    if (v.elastance == 0 && v.pressure == 0) continue;
+    const double pressure = v.pressure * a - v.elastance * (volume_of(m, v, x) - v.rest);
+    add_volume_gradient(m, v, x, pressure, f);
+  }
+}
+
+// Gravity, focal forces and accelerations.
+void external_forces(const Model& m, const std::vector<Vec3>& x, double t, std::vector<Vec3>& f) {
+  if (!m.gravity.isZero())
+    for (int p = 0; p < m.n; ++p) f[p] += m.mass[p] * m.gravity;
+  for (const auto& load : m.focal) {
+    Vec3 dir = load.direction;
+    if (load.toward >= 0) {
+      const Vec3 d = x[load.toward] - x[load.particle];
+      const double len = d.norm();
+      dir = len > 0 ? Vec3(d / len) : Vec3::Zero();
+    }
+    const double value = m.tables[load.table].at(t);
+    f[load.particle] += (load.acceleration ? m.mass[load.particle] : 1.0) * value * dir;
+  }
+}
+
+double kinetic_energy(const Model& m, const std::vector<Vec3>& v) {
+  double e = 0;
+  for (int p = 0; p < m.n; ++p) e += 0.5 * m.mass[p] * v[p].squaredNorm();
+  return e;
+}
+
+}  // namespace
+
+void internal_forces(const Model& m, const std::vector<Vec3>& x, double a, std::vector<Vec3>& f) {
+  for (auto& v : f) v.setZero();
+  shape_memory_forces(m, x, f);
+  if (a != 0) fibre_forces(m, x, a, f);
+}
+
+void position_forces(const Model& m, const std::vector<Vec3>& x, double a, std::vector<Vec3>& f) {
+  internal_forces(m, x, a, f);
+  pressure_forces(m, x, a, f);
+}
+
+void total_forces(const Model& m, const std::vector<Vec3>& x, double t, std::vector<Vec3>& f) {
+  position_forces(m, x, m.activation.at(t), f);
+  external_forces(m, x, t, f);
+}
+
+void apply_boundary_conditions(const Model& m, double t, std::vector<Vec3>& x) {
+  for (const auto& c : m.imposed)
+    x[c.particle][c.axis] = m.rest[c.particle][c.axis] + m.tables[c.table].at(t) * c.amount;
+}
+
+bool project_volumes(const Model& m, double t, std::vector<Vec3>& x, std::vector<Vec3>& scratch,
+                     std::string& why) {
+  constexpr double kTolerance = 1e-13;
+  constexpr int kSweeps = 20;
+  for (int sweep = 0; sweep < kSweeps; ++sweep) {
+    double worst = 0;
+    for (const auto& v : m.volumes) {
+      if (!v.constrained) continue;
+      const double target = v.rest * (v.rest_scale ? v.rest_scale->at(t) : 1.0);
+      const double now = mesh_volume(x, v.triangles, reference_point(x, v.triangles));
+      const double error = std::abs(now - target) / target;
+      worst = std::max(worst, error);
+      if (error <= kTolerance) continue;
+      if (!project_volume(x, v.triangles, m.projection_weight, v.particles, target, scratch)) {
+        std::ostringstream out;
+        out << "volume '" << v.name << "' cannot be projected back to " << target
+            << " mm3 (it is " << now << " mm3): the cubic has no real root";
+        why = out.str();
+        return false;
+      }
+    }
+    if (worst <= kTolerance) return true;
+  }
+  return true;   // converged to round-off; the residual is reported by the monitors
+}
+
+Status step(const Model& m, State& s) {
+  const double h = m.integrator.time_step / m.substeps;
+  const double damping = 1 / (1 + m.integrator.damping * h);
+  Status status;
+  for (int sub = 0; sub < m.substeps; ++sub) {
+    // 1. forces at the current positions
+    total_forces(m, s.x, s.t, s.force);
+    // 2. semi-implicit Euler: velocities (damping taken implicitly), then predicted positions
+    s.previous = s.x;
+    for (int p = 0; p < m.n; ++p) {
+      s.v[p] = (s.v[p] + h * m.inv_mass[p] * s.force[p]) * damping;
+      s.x[p] += h * s.v[p].cwiseProduct(m.free_axes[p]);
+    }
+    s.t += h;
+    // 3. constraints: boundary conditions, then volumes
+    apply_boundary_conditions(m, s.t, s.x);
+    if (m.any_constrained && !project_volumes(m, s.t, s.x, s.scratch, status.message)) {
+      status.code = Status::Code::VolumeFailed;
+      s.x = s.previous;
+      return status;
+    }
+    // 4. velocities that agree with where the constraints put the particles
+    for (int p = 0; p < m.n; ++p) s.v[p] = (s.x[p] - s.previous[p]) / h;
+  }
+  ++s.step;
+
+  // 5. checks: non-finite values, particles flung away, energy out of all proportion
+  double worst_displacement = 0;
+  for (int p = 0; p < m.n; ++p) {
+    if (!s.x[p].allFinite() || !s.v[p].allFinite()) {
+      std::ostringstream out;
+      out << "non-finite position or velocity of particle id " << m.ids[p] << " at t = " << s.t << " s";
+      status = {Status::Code::NonFinite, out.str()};
+      s.x = s.previous;
+      return status;
+    }
+    worst_displacement = std::max(worst_displacement, (s.x[p] - m.rest[p]).norm());
+  }
+  const double speed_limit = 10 * m.size * std::max(m.omega_max, 1 / m.integrator.time_step);
+  const double energy_limit = 0.5 * speed_limit * speed_limit;
+  double total_mass = 0;
+  for (int p = 0; p < m.n; ++p) total_mass += m.mass[p];
+  if (worst_displacement > 2 * m.size || kinetic_energy(m, s.v) > energy_limit * total_mass) {
+    std::ostringstream out;
+    out << "the simulation diverged at t = " << s.t << " s (largest displacement " << worst_displacement
+        << " mm for a model " << m.size << " mm across): lower time_step or the stiffnesses";
+    status = {Status::Code::Diverged, out.str()};
+  }
+  return status;
+}
+
+double estimate_omega_max(const Model& m, const std::vector<Vec3>& x0, double a) {
+  // Power iteration on M⁻¹ J over free axes, J v by central differences.
+  std::vector<Vec3> v(m.n, Vec3::Zero()), xp(x0), xm(x0), fp(m.n), fm(m.n);
+  std::mt19937 rng(12345);
+  std::uniform_real_distribution<double> uni(-1, 1);
+  double norm = 0;
+  for (int p = 0; p < m.n; ++p) {
+    if (m.inv_mass[p] == 0) continue;
+    v[p] = Vec3(uni(rng), uni(rng), uni(rng)).cwiseProduct(m.free_axes[p]);
+    norm += v[p].squaredNorm();
+  }
+  if (norm == 0) return 0;
+  norm = std::sqrt(norm);
+  for (auto& e : v) e /= norm;
+  double lambda = 0;
+  const double eps = 1e-6 * m.size;
+  for (int it = 0; it < 60; ++it) {
+    for (int p = 0; p < m.n; ++p) {
+      xp[p] = x0[p] + eps * v[p];
+      xm[p] = x0[p] - eps * v[p];
+    }
+    position_forces(m, xp, a, fp);
+    position_forces(m, xm, a, fm);
+    double w2 = 0;
+    for (int p = 0; p < m.n; ++p) {
+      v[p] = ((fp[p] - fm[p]) / (2 * eps) * m.inv_mass[p]).cwiseProduct(m.free_axes[p]);
+      w2 += v[p].squaredNorm();
+    }
+    const double w = std::sqrt(w2);
+    if (!(w > 0)) break;
+    lambda = std::max(lambda, w);
+    for (auto& e : v) e /= w;
+  }
+  return std::sqrt(lambda);
+}
+
+}  // namespace phrenic::sim

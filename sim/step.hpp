@@ -1,0 +1,43 @@
+// The simulation step: forces, integration, constraints, checks (DESIGN §2, §5).
+#pragma once
+#include "sim/model.hpp"
+#include <string>
+
+namespace phrenic::sim {
+
+// What a step reports. The step never throws: it detects non-finite values, divergence and
+// failed volume projections, stops, and says why.
+struct Status {
+  enum class Code { Ok, NonFinite, Diverged, VolumeFailed } code = Code::Ok;
+  std::string message;
+  bool ok() const { return code == Code::Ok; }
+};
+
+// Internal forces only (shape memory with its reactions, muscle fibres at activation a).
+void internal_forces(const Model& model, const std::vector<Vec3>& x, double a,
+                     std::vector<Vec3>& f);
+
+// Internal forces plus the cavities' pressure at activation a: the forces that depend on positions.
+void position_forces(const Model& model, const std::vector<Vec3>& x, double a,
+                     std::vector<Vec3>& f);
+
+// Every force at time t: internal forces, gravity, focal forces and accelerations (as m a).
+void total_forces(const Model& model, const std::vector<Vec3>& x, double t,
+                  std::vector<Vec3>& f);
+
+// Sets the imposed axes of x to their prescribed values at time t.
+void apply_boundary_conditions(const Model& model, double t, std::vector<Vec3>& x);
+
+// Projects every constrained volume onto its rest volume (times its control at t), sweeping
+// until all hold to a relative 1e-13 (they may share particles). False if a projection fails.
+bool project_volumes(const Model& model, double t, std::vector<Vec3>& x,
+                     std::vector<Vec3>& scratch, std::string& why);
+
+// Advances the state by one time_step, in model.substeps substeps.
+Status step(const Model& model, State& state);
+
+// Largest natural frequency ω (1/s) of the linearised internal forces about x at activation a,
+// by power iteration on M⁻¹ ∂F/∂x (position_forces) over the free axes (finite-difference products).
+double estimate_omega_max(const Model& model, const std::vector<Vec3>& x, double a);
+
+}  // namespace phrenic::sim

@@ -1,0 +1,161 @@
+#include "sim/volume.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace phrenic::sim {
+
+Vec3 reference_point(const std::vector<Vec3>& x, const Triangles& tris) {
+  Vec3 sum = Vec3::Zero();
+  for (const auto& t : tris) sum += x[t[0]] + x[t[1]] + x[t[2]];
+  return tris.empty() ? sum : Vec3(sum / (3.0 * tris.size()));
+}
+
+double mesh_volume(const std::vector<Vec3>& x, const Triangles& tris, const Vec3& o) {
+  double six_v = 0;
+  for (const auto& t : tris) {
+    six_v += (x[t[0]] - o).dot((x[t[1]] - o).cross(x[t[2]] - o));
+  }
+  return six_v / 6.0;
+}
+
+double plane_capped_volume(const std::vector<Vec3>& x, const Triangles& tris, const Vec3& s,
+                           double top) {
+  double v = 0;
+  for (const auto& t : tris) {
+    const Vec3 area = 0.5 * (x[t[1]] - x[t[0]]).cross(x[t[2]] - x[t[0]]);
+    const double height = top - s.dot(x[t[0]] + x[t[1]] + x[t[2]]) / 3;
+    v += height * s.dot(area);
+  }
+  return v;
+}
+
+void plane_capped_gradient(const std::vector<Vec3>& x, const Triangles& tris, const Vec3& s,
+                           double top, double scale, std::vector<Vec3>& grad) {
+  // d[h (s·A)] = (s·A) dh + h d(s·A), with dh/dx_a = −s/3 and d(s·A)/da = ½ s × (c − b).
+  for (const auto& t : tris) {
+    const Vec3 &a = x[t[0]], &b = x[t[1]], &c = x[t[2]];
+    const double projected = 0.5 * s.dot((b - a).cross(c - a));
+    const double height = top - s.dot(a + b + c) / 3;
+    const Vec3 common = -(projected / 3) * s;
+    grad[t[0]] += scale * (common + 0.5 * height * s.cross(c - b));
+    grad[t[1]] += scale * (common + 0.5 * height * s.cross(a - c));
+    grad[t[2]] += scale * (common + 0.5 * height * s.cross(b - a));
+  }
+}
+
+void volume_gradient(const std::vector<Vec3>& x, const Triangles& tris, const Vec3& o,
+                     std::vector<Vec3>& grad) {
+  for (const auto& t : tris) {
+    const Vec3 a = x[t[0]] - o, b = x[t[1]] - o, c = x[t[2]] - o;
+    grad[t[0]] += b.cross(c) / 6.0;
+    grad[t[1]] += c.cross(a) / 6.0;
+    grad[t[2]] += a.cross(b) / 6.0;
+  }
+}
+
+std::array<double, 4> volume_cubic(const std::vector<Vec3>& x, const std::vector<Vec3>& g,
+                                   const Triangles& tris, const Vec3& o) {
+  // det[a + λ ga, b + λ gb, c + λ gc] expanded in powers of λ, triangle by triangle.
+  std::array<double, 4> c{0, 0, 0, 0};
+  for (const auto& t : tris) {
+    const Vec3 a = x[t[0]] - o, b = x[t[1]] - o, cc = x[t[2]] - o;
+    const Vec3& ga = g[t[0]];
+    const Vec3& gb = g[t[1]];
+    const Vec3& gc = g[t[2]];
+    const Vec3 bxc = b.cross(cc), cxa = cc.cross(a), axb = a.cross(b);
+    const Vec3 gaxgb = ga.cross(gb), gbxgc = gb.cross(gc), gcxga = gc.cross(ga);
+    c[0] += a.dot(bxc);
+    c[1] += ga.dot(bxc) + gb.dot(cxa) + gc.dot(axb);
+    c[2] += cc.dot(gaxgb) + a.dot(gbxgc) + b.dot(gcxga);
+    c[3] += ga.dot(gbxgc);
+  }
+  for (double& v : c) v /= 6.0;
+  return c;
+}
+
+namespace {
+
+// Newton's method on the cubic from a starting guess; a few steps polish a closed-form root.
+double polish_root(const std::array<double, 4>& c, double r) {
+  for (int it = 0; it < 8; ++it) {
+    const double f = ((c[3] * r + c[2]) * r + c[1]) * r + c[0];
+    const double df = (3 * c[3] * r + 2 * c[2]) * r + c[1];
+    if (df == 0) break;
+    const double step = f / df;
+    r -= step;
+    if (std::abs(step) <= 1e-17 * std::abs(r)) break;
+  }
+  return r;
+}
+
+// Real roots of c0 + c1 λ + c2 λ² + c3 λ³ (degree dropping when leading terms vanish).
+std::vector<double> real_roots(const std::array<double, 4>& c) {
+  const double scale = std::max({std::abs(c[1]), std::abs(c[2]), std::abs(c[3])});
+  std::vector<double> roots;
+  if (scale == 0) return roots;
+  const double eps = 1e-14;
+  if (std::abs(c[3]) <= eps * scale && std::abs(c[2]) <= eps * scale) {
+    roots.push_back(-c[0] / c[1]);
+  } else if (std::abs(c[3]) <= eps * scale) {
+    // quadratic c2 λ² + c1 λ + c0, in the cancellation-free form
+    const double disc = c[1] * c[1] - 4 * c[2] * c[0];
+    if (disc < 0) return roots;
+    const double q = -0.5 * (c[1] + std::copysign(std::sqrt(disc), c[1]));
+    if (q != 0) roots.push_back(c[0] / q);
+    roots.push_back(q / c[2]);
+  } else {
+    // monic cubic λ³ + a λ² + b λ + d by the trigonometric / Cardano formulas
+    const double a = c[2] / c[3], b = c[1] / c[3], d = c[0] / c[3];
+    const double q = (a * a - 3 * b) / 9;
+    const double r = (2 * a * a * a - 9 * a * b + 27 * d) / 54;
+    const double q3 = q * q * q;
+    if (r * r < q3) {
+      const double theta = std::acos(std::clamp(r / std::sqrt(q3), -1.0, 1.0));
+      const double s = -2 * std::sqrt(q);
+      const double pi = 3.14159265358979323846;
+      roots.push_back(s * std::cos(theta / 3) - a / 3);
+      roots.push_back(s * std::cos((theta + 2 * pi) / 3) - a / 3);
+      roots.push_back(s * std::cos((theta - 2 * pi) / 3) - a / 3);
+    } else {
+      const double big = -std::copysign(std::cbrt(std::abs(r) + std::sqrt(r * r - q3)), r);
+      const double small = big == 0 ? 0 : q / big;
+      roots.push_back(big + small - a / 3);
+    }
+  }
+  for (double& x : roots) x = polish_root(c, x);
+  return roots;
+}
+
+}  // namespace
+
+bool cubic_root_nearest_zero(const std::array<double, 4>& c, double& root) {
+  if (c[0] == 0) {
+    root = 0;
+    return true;
+  }
+  bool found = false;
+  for (double r : real_roots(c)) {
+    if (!std::isfinite(r)) continue;
+    if (!found || std::abs(r) < std::abs(root)) root = r;
+    found = true;
+  }
+  return found;
+}
+
+bool project_volume(std::vector<Vec3>& x, const Triangles& tris, const std::vector<Vec3>& weights,
+                    const std::vector<int>& particles, double target, std::vector<Vec3>& g) {
+  const Vec3 o = reference_point(x, tris);
+  for (int p : particles) g[p].setZero();
+  volume_gradient(x, tris, o, g);
+  for (int p : particles) g[p] = g[p].cwiseProduct(weights[p]);
+  std::array<double, 4> c = volume_cubic(x, g, tris, o);
+  c[0] -= target;
+  double lambda = 0;
+  if (!cubic_root_nearest_zero(c, lambda)) return false;
+  for (int p : particles) x[p] += lambda * g[p];
+  return true;
+}
+
+}  // namespace phrenic::sim

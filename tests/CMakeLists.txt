@@ -1,0 +1,19 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+add_executable(phrenic_tests
+  test_pml.cpp
+  test_lml.cpp
+  test_vtk.cpp
+  test_volume.cpp
+  test_forces.cpp
+  test_scene.cpp
+  test_samples.cpp
+)
+target_link_libraries(phrenic_tests PRIVATE phrenic_pipeline GTest::gtest_main yaml-cpp)
+target_compile_definitions(phrenic_tests PRIVATE
+  PHRENIC_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data"
+  PHRENIC_SAMPLES="${PROJECT_SOURCE_DIR}/samples"
+  PHRENIC_EXE="$<TARGET_FILE:phrenic>")
+add_dependencies(phrenic_tests phrenic)
+gtest_discover_tests(phrenic_tests DISCOVERY_TIMEOUT 60)
