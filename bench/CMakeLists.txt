@@ -1,2 +1,3 @@
 add_executable(bench_simulate bench_simulate.cpp)
 target_link_libraries(bench_simulate PRIVATE phrenic_pipeline)
+target_compile_definitions(bench_simulate PRIVATE PHRENIC_SAMPLES="${PROJECT_SOURCE_DIR}/samples")

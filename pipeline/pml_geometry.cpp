@@ -157,19 +157,19 @@ std::vector<sim::BoundarySpec> boundaries_from_lml(const io::LmlLoads& loads,
       d.normalize();
     }
     b.direction = d;
-    // LML: 0 before the first event, linear between, held after the last.
-    b.value.points.clear();
-    if (!load.events.empty() && load.events.front().date > 0)
-      b.value.points.push_back({load.events.front().date, 0.0});
+    // LML: 0 before the first event (a jump at its date), linear between, held after the last;
+    // two events at one date make a jump too.
+    auto& points = b.value.points;
+    points.clear();
     for (const auto& e : load.events) {
-      if (!b.value.points.empty() && !(e.date > b.value.points.back()[0])) {
-        if (e.date == b.value.points.back()[0] && b.value.points.size() == 1 && load.events.front().date > 0) {
-          b.value.points.back()[1] = e.value * factor;   // the event replaces the implicit 0
-          continue;
-        }
-        throw io::InputError(where + ": valueEvent dates must increase (" + std::to_string(e.date) + ")");
+      if (points.empty() && e.date > 0) {
+        points.push_back({std::nextafter(e.date, -sim::kInf), 0.0});   // 0 before the first event
+      } else if (!points.empty() && e.date < points.back()[0]) {
+        throw io::InputError(where + ": valueEvent dates must not decrease (" + std::to_string(e.date) + ")");
+      } else if (!points.empty() && e.date == points.back()[0]) {
+        points.back()[0] = std::nextafter(e.date, -sim::kInf);          // a jump
       }
-      b.value.points.push_back({e.date, e.value * factor});
+      points.push_back({e.date, e.value * factor});
     }
     if (b.value.points.empty()) b.value.points.push_back({0.0, 0.0});
     for (const auto& target : io::parse_applied_to(load.applied_to)) {

@@ -501,13 +501,13 @@ LoadedScene load_scene(const std::string& path) {
     if (!found) in.fail(root["measures"]["pulmonary_volume"], "measures.pulmonary_volume", "no volume named '" + s.measures.pulmonary_volume + "'");
   }
 
-  // Refined geometry keeps k/m per particle as it was.
+  // Refined geometry keeps k/m per particle as it was. k_muscle stays: a chain of 2^N fibres in
+  // series is 2^N times softer and there are about 2^N times more chains side by side.
   if (out.refine) {
     for (auto& m : s.materials) {
       m.k_elasticity *= mass_ratio;
       if (m.particle_mass) *m.particle_mass *= mass_ratio;
     }
-    if (s.fibres) s.fibres->k_muscle *= mass_ratio;
   }
   return out;
 }

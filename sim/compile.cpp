@@ -280,13 +280,17 @@ void compile_fibres(const SceneSpec& s, const Index& index, Model& m) {
       (void)count;
       auto [a, b] = edge;
       if (excluded.count(a) || excluded.count(b)) continue;
-      if (insertion.count(a) == insertion.count(b)) continue;
-      if (insertion.count(a)) std::swap(a, b);   // a moves, b is the insertion
+      if (insertion.count(a) && insertion.count(b)) continue;
+      if (axis.dot(m.rest[a]) < axis.dot(m.rest[b])) std::swap(a, b);   // a is the upper end
       const Vec3 d = m.rest[b] - m.rest[a];
-      if (std::abs(d.normalized().dot(axis)) >= cos_max) ends.insert({a, b});
+      if (std::abs(d.normalized().dot(axis)) >= cos_max) {
+        ends.insert({a, b});
+        m.fibre_chains += insertion.count(a) || insertion.count(b);
+      }
     }
   }
   if (ends.empty()) fail("fibres: the scene asks for fibres but none were found (check fibres.generate)");
+  m.fibre_chains += int(fs.pairs.size());
   for (const auto& e : ends) {
     m.fibres.ends.push_back(e);
     m.fibres.k.push_back(fs.k_muscle);
@@ -371,6 +375,7 @@ void compile_volumes(const SceneSpec& s, const Index& index, Model& m) {
       if (!movable) m.notes.push_back("volume '" + vs.name + "' is constrained but all its particles are held");
     }
     m.any_constrained = m.any_constrained || v.constrained;
+    m.constrained_count += v.constrained;
     m.volumes.push_back(std::move(v));
   }
 }
@@ -389,7 +394,11 @@ void compile_boundaries(const SceneSpec& s, const Index& index, Model& m) {
       if (b.type == BoundarySpec::Type::Displacement) {
         for (int axis = 0; axis < 3; ++axis) {
           if (!b.imposed[axis]) continue;
-          m.imposed.push_back({p, axis, table, b.direction[axis]});
+          const Model::Imposed c{p, axis, table, b.direction[axis]};
+          m.imposed.push_back(c);
+          bool constant = true;
+          for (const auto& point : b.value.points) constant = constant && point[1] == b.value.points[0][1];
+          if (!constant && c.amount != 0) m.moving_imposed.push_back(c);
           m.free_axes[p][axis] = 0;
         }
       } else {
@@ -404,6 +413,12 @@ void compile_boundaries(const SceneSpec& s, const Index& index, Model& m) {
   for (int p = 0; p < m.n; ++p) {
     if (m.free_axes[p].isZero()) m.inv_mass[p] = 0;
     largest = std::max(largest, m.inv_mass[p]);
+  }
+  std::set<int> moved;
+  for (const auto& c : m.moving_imposed) moved.insert(c.particle);
+  for (int p = 0; p < m.n; ++p) {
+    if (m.inv_mass[p] > 0 || moved.count(p)) m.active.push_back(p);
+    m.total_mass += m.mass[p];
   }
   m.projection_weight.resize(m.n);
   for (int p = 0; p < m.n; ++p)
@@ -517,7 +532,7 @@ State initial_state(const Model& model) {
   s.force.assign(model.n, Vec3::Zero());
   s.previous.assign(model.n, Vec3::Zero());
   s.scratch.assign(model.n, Vec3::Zero());
-  apply_boundary_conditions(model, 0, s.x);
+  apply_boundary_conditions(model, 0, s.x, true);
   return s;
 }
 

@@ -51,6 +51,7 @@ struct Model {
     std::vector<double> rest_length;
     size_t size() const { return ends.size(); }
   } fibres;
+  int fibre_chains = 0;               // fibres that start at the insertion (or given as pairs)
 
   // Closed surfaces; constrained ones are projected onto their volume after every substep.
   struct Volume {
@@ -67,8 +68,10 @@ struct Model {
   };
   std::vector<Volume> volumes;
   bool any_constrained = false;
+  int constrained_count = 0;
 
-  // Imposed displacements: x[particle][axis] = rest + value(t) · amount.
+  // Imposed displacements: x[particle][axis] = rest + value(t) · amount. The held ones (a
+  // constant value) are set once in the initial state; only the moving ones every substep.
   struct Imposed {
     int particle;
     int axis;
@@ -76,6 +79,9 @@ struct Model {
     double amount;
   };
   std::vector<Imposed> imposed;
+  std::vector<Imposed> moving_imposed;
+  std::vector<int> active;            // particles that can move: free or moved by a condition
+  double total_mass = 0;
   // Focal forces and accelerations on particles.
   struct Focal {
     int particle;

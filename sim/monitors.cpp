@@ -28,7 +28,7 @@ Shape shape_of(const Model& m, const std::vector<Vec3>& x) {
   }
   for (size_t f = 0; f < m.fibres.size(); ++f)
     s.fibre_length += (x[m.fibres.ends[f][0]] - x[m.fibres.ends[f][1]]).norm();
-  if (m.fibres.size()) s.fibre_length /= double(m.fibres.size());
+  if (m.fibre_chains > 0) s.fibre_length /= double(m.fibre_chains);
   if (m.diaphragm.empty()) return s;
   Vec3 centre = Vec3::Zero();
   for (int p : m.diaphragm) centre += m.rest[p];

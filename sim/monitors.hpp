@@ -2,8 +2,9 @@
 //
 // Definitions (all from the model's particles; s = superior axis, l = left axis):
 //   ΔV  = V_pulmonary(t) − V_pulmonary(0), in ml (1 ml = 1000 mm³), and as % of V(0).
-//   ΔL  = L(0) − L(t): shortening of the apposition zone, L = mean length of the muscle fibres
-//         (they run along the zone of apposition); > 0 when the fibres shorten.
+//   ΔL  = L(0) − L(t): shortening of the apposition zone, L = total length of the muscle fibres
+//         (they run along the zone of apposition, in chains from the insertion) divided by the
+//         number of chains; > 0 when the fibres shorten.
 //   ΔH  = H(0) − H(t): descent of the dome, H = max over diaphragm particles of s·x; > 0 when
 //         the dome descends. ΔH_left / ΔH_right: the same over each side's particles (side from
 //         l·(x_rest − c), c the diaphragm's rest centroid).

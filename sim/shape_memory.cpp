@@ -19,10 +19,12 @@ bool neighbourhood_frame(const Vec3* const* q, int m, int ref, LocalFrame& f) {
   // Vector area of the neighbour polygon, and its squared size for the degeneracy test.
   Vec3 area = Vec3::Zero();
   double size2 = 0;
+  Vec3 previous = *q[m - 1] - f.g;
   for (int k = 0; k < m; ++k) {
-    const Vec3 a = *q[k] - f.g, b = *q[(k + 1) % m] - f.g;
-    area += a.cross(b);
-    size2 += a.squaredNorm();
+    const Vec3 current = *q[k] - f.g;
+    area += previous.cross(current);
+    size2 += current.squaredNorm();
+    previous = current;
   }
   const double area_norm = area.norm();
   if (!(area_norm > kDegenerate * size2)) return false;

@@ -70,8 +70,9 @@ struct FibreSpec {
   double k_muscle = 0;                        // g/s²
   std::vector<std::array<int, 2>> pairs;      // explicit pairs, by particle id: (moving i, target j)
   // Generated fibres: every edge of `component`'s triangles whose rest direction lies within
-  // max_angle_deg of `axis`, with exactly one end in `insertion`; the fibre pulls the other end
-  // toward the insertion end. Edges with an end in `exclude` are skipped.
+  // max_angle_deg of `axis` and that does not have both ends in `insertion` (chains of such
+  // edges run up from the insertion); the first end of each fibre is its upper end along axis.
+  // Edges with an end in `exclude` are skipped.
   struct Generator {
     std::string component;
     Vec3 axis = Vec3::UnitY();

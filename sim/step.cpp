@@ -77,7 +77,7 @@ void external_forces(const Model& m, const std::vector<Vec3>& x, double t, std::
 
 double kinetic_energy(const Model& m, const std::vector<Vec3>& v) {
   double e = 0;
-  for (int p = 0; p < m.n; ++p) e += 0.5 * m.mass[p] * v[p].squaredNorm();
+  for (int p : m.active) e += 0.5 * m.mass[p] * v[p].squaredNorm();
   return e;
 }
 
@@ -99,13 +99,15 @@ void total_forces(const Model& m, const std::vector<Vec3>& x, double t, std::vec
   external_forces(m, x, t, f);
 }
 
-void apply_boundary_conditions(const Model& m, double t, std::vector<Vec3>& x) {
-  for (const auto& c : m.imposed)
+void apply_boundary_conditions(const Model& m, double t, std::vector<Vec3>& x, bool all) {
+  for (const auto& c : all ? m.imposed : m.moving_imposed)
     x[c.particle][c.axis] = m.rest[c.particle][c.axis] + m.tables[c.table].at(t) * c.amount;
 }
 
 bool project_volumes(const Model& m, double t, std::vector<Vec3>& x, std::vector<Vec3>& scratch,
                      std::string& why) {
+  // Each projection is exact for its own volume; volumes that share particles disturb each other,
+  // so sweep until every one held before its projection (a single volume needs one pass).
   constexpr double kTolerance = 1e-13;
   constexpr int kSweeps = 20;
   for (int sweep = 0; sweep < kSweeps; ++sweep) {
@@ -113,19 +115,17 @@ bool project_volumes(const Model& m, double t, std::vector<Vec3>& x, std::vector
     for (const auto& v : m.volumes) {
       if (!v.constrained) continue;
       const double target = v.rest * (v.rest_scale ? v.rest_scale->at(t) : 1.0);
-      const double now = mesh_volume(x, v.triangles, reference_point(x, v.triangles));
-      const double error = std::abs(now - target) / target;
-      worst = std::max(worst, error);
-      if (error <= kTolerance) continue;
-      if (!project_volume(x, v.triangles, m.projection_weight, v.particles, target, scratch)) {
+      double before = 0;
+      if (!project_volume(x, v.triangles, m.projection_weight, v.particles, target, scratch, before)) {
         std::ostringstream out;
         out << "volume '" << v.name << "' cannot be projected back to " << target
-            << " mm3 (it is " << now << " mm3): the cubic has no real root";
+            << " mm3 (it is " << before << " mm3): the cubic has no real root";
         why = out.str();
         return false;
       }
+      worst = std::max(worst, std::abs(before - target) / target);
     }
-    if (worst <= kTolerance) return true;
+    if (worst <= kTolerance || m.constrained_count == 1) return true;
   }
   return true;   // converged to round-off; the residual is reported by the monitors
 }
@@ -138,41 +138,39 @@ Status step(const Model& m, State& s) {
     // 1. forces at the current positions
     total_forces(m, s.x, s.t, s.force);
     // 2. semi-implicit Euler: velocities (damping taken implicitly), then predicted positions
-    s.previous = s.x;
-    for (int p = 0; p < m.n; ++p) {
+    for (int p : m.active) {
+      s.previous[p] = s.x[p];
       s.v[p] = (s.v[p] + h * m.inv_mass[p] * s.force[p]) * damping;
       s.x[p] += h * s.v[p].cwiseProduct(m.free_axes[p]);
     }
     s.t += h;
     // 3. constraints: boundary conditions, then volumes
-    apply_boundary_conditions(m, s.t, s.x);
+    apply_boundary_conditions(m, s.t, s.x, false);
     if (m.any_constrained && !project_volumes(m, s.t, s.x, s.scratch, status.message)) {
       status.code = Status::Code::VolumeFailed;
-      s.x = s.previous;
+      for (int p : m.active) s.x[p] = s.previous[p];
       return status;
     }
     // 4. velocities that agree with where the constraints put the particles
-    for (int p = 0; p < m.n; ++p) s.v[p] = (s.x[p] - s.previous[p]) / h;
+    for (int p : m.active) s.v[p] = (s.x[p] - s.previous[p]) / h;
   }
   ++s.step;
 
   // 5. checks: non-finite values, particles flung away, energy out of all proportion
   double worst_displacement = 0;
-  for (int p = 0; p < m.n; ++p) {
+  for (int p : m.active) {
     if (!s.x[p].allFinite() || !s.v[p].allFinite()) {
       std::ostringstream out;
       out << "non-finite position or velocity of particle id " << m.ids[p] << " at t = " << s.t << " s";
       status = {Status::Code::NonFinite, out.str()};
-      s.x = s.previous;
+      for (int q : m.active) s.x[q] = s.previous[q];
       return status;
     }
     worst_displacement = std::max(worst_displacement, (s.x[p] - m.rest[p]).norm());
   }
   const double speed_limit = 10 * m.size * std::max(m.omega_max, 1 / m.integrator.time_step);
   const double energy_limit = 0.5 * speed_limit * speed_limit;
-  double total_mass = 0;
-  for (int p = 0; p < m.n; ++p) total_mass += m.mass[p];
-  if (worst_displacement > 2 * m.size || kinetic_energy(m, s.v) > energy_limit * total_mass) {
+  if (worst_displacement > 2 * m.size || kinetic_energy(m, s.v) > energy_limit * m.total_mass) {
     std::ostringstream out;
     out << "the simulation diverged at t = " << s.t << " s (largest displacement " << worst_displacement
         << " mm for a model " << m.size << " mm across): lower time_step or the stiffnesses";

@@ -25,8 +25,9 @@ void position_forces(const Model& model, const std::vector<Vec3>& x, double a,
 void total_forces(const Model& model, const std::vector<Vec3>& x, double t,
                   std::vector<Vec3>& f);
 
-// Sets the imposed axes of x to their prescribed values at time t.
-void apply_boundary_conditions(const Model& model, double t, std::vector<Vec3>& x);
+// Sets the imposed axes of x to their prescribed values at time t: all of them, or only those
+// whose prescribed value changes over time (the held ones never move).
+void apply_boundary_conditions(const Model& model, double t, std::vector<Vec3>& x, bool all);
 
 // Projects every constrained volume onto its rest volume (times its control at t), sweeping
 // until all hold to a relative 1e-13 (they may share particles). False if a projection fails.

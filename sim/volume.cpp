@@ -145,13 +145,41 @@ bool cubic_root_nearest_zero(const std::array<double, 4>& c, double& root) {
 }
 
 bool project_volume(std::vector<Vec3>& x, const Triangles& tris, const std::vector<Vec3>& weights,
-                    const std::vector<int>& particles, double target, std::vector<Vec3>& g) {
-  const Vec3 o = reference_point(x, tris);
-  for (int p : particles) g[p].setZero();
-  volume_gradient(x, tris, o, g);
-  for (int p : particles) g[p] = g[p].cwiseProduct(weights[p]);
-  std::array<double, 4> c = volume_cubic(x, g, tris, o);
-  c[0] -= target;
+                    const std::vector<int>& particles, double target, std::vector<Vec3>& g,
+                    double& before) {
+  // The cubic's coefficients in three passes, sharing work (volume_cubic() is the plain
+  // expansion the tests compare this with): c0 and ∂V/∂x per triangle; c1 = Σ g·∂V/∂x per
+  // particle; c2 and c3 per triangle.
+  Vec3 o = Vec3::Zero();
+  for (int p : particles) {
+    o += x[p];
+    g[p].setZero();
+  }
+  o /= double(particles.size());
+  double c0 = 0;
+  for (const auto& t : tris) {
+    const Vec3 a = x[t[0]] - o, b = x[t[1]] - o, c = x[t[2]] - o;
+    const Vec3 bxc = b.cross(c);
+    c0 += a.dot(bxc);
+    g[t[0]] += bxc;
+    g[t[1]] += c.cross(a);
+    g[t[2]] += a.cross(b);
+  }
+  double c1 = 0;
+  for (int p : particles) {
+    const Vec3 grad = g[p] / 6.0;
+    g[p] = grad.cwiseProduct(weights[p]);
+    c1 += g[p].dot(grad);
+  }
+  double c2 = 0, c3 = 0;
+  for (const auto& t : tris) {
+    const Vec3 &ga = g[t[0]], &gb = g[t[1]], &gc = g[t[2]];
+    const Vec3 gbxgc = gb.cross(gc);
+    c2 += (x[t[2]] - o).dot(ga.cross(gb)) + (x[t[0]] - o).dot(gbxgc) + (x[t[1]] - o).dot(gc.cross(ga));
+    c3 += ga.dot(gbxgc);
+  }
+  before = c0 / 6;
+  const std::array<double, 4> c{before - target, c1, c2 / 6, c3 / 6};
   double lambda = 0;
   if (!cubic_root_nearest_zero(c, lambda)) return false;
   for (int p : particles) x[p] += lambda * g[p];

@@ -40,7 +40,9 @@ bool cubic_root_nearest_zero(const std::array<double, 4>& c, double& root);
 // Moves the particles of x along w_i ∂V/∂x_i so that the volume becomes target (w_i ∈ [0, 1]
 // per axis: relative inverse masses, 0 on held axes). Returns false when no real root exists (the surface cannot reach
 // the target along its gradient).
+// `before` receives the volume before the projection.
 bool project_volume(std::vector<Vec3>& x, const Triangles& tris, const std::vector<Vec3>& weights,
-                    const std::vector<int>& particles, double target, std::vector<Vec3>& scratch);
+                    const std::vector<int>& particles, double target, std::vector<Vec3>& scratch,
+                    double& before);
 
 }  // namespace phrenic::sim
