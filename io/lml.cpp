@@ -1,67 +1,30 @@
 // Reading and canonical writing of CamiTK's LML format (see lml.hpp).
 #include "io/lml.hpp"
 
-#include <algorithm>
-#include <charconv>
-#include <cmath>
-#include <fstream>
 #include <initializer_list>
-#include <iterator>
+#include <optional>
 #include <ostream>
 #include <pugixml.hpp>
+#include <string>
 #include <string_view>
-#include <type_traits>
+#include <utility>
 
-#include "io/errors.hpp"
+#include "io/xml_util.hpp"
 
 namespace phrenic::io {
 namespace {
 
+using xml::escaped;
+using xml::fail_unexpected;
+using xml::fail_value;
+using xml::is;
+using xml::number;
+using xml::Source;
+using xml::tag;
+using xml::trimmed;
+
 // ---------------------------------------------------------------------------------------------
-// Reading (the small XML helpers mirror those of pml.cpp)
-
-// The text being parsed and its name, to build "origin:line: what" messages.
-struct Source {
-  const std::string& text;
-  const std::string& origin;
-
-  int line_at(std::ptrdiff_t offset) const {
-    offset = std::clamp<std::ptrdiff_t>(offset, 0, static_cast<std::ptrdiff_t>(text.size()));
-    return 1 + static_cast<int>(std::count(text.begin(), text.begin() + offset, '\n'));
-  }
-  [[noreturn]] void fail(const std::string& what) const { throw InputError(origin + ": " + what); }
-  [[noreturn]] void fail(pugi::xml_node where, const std::string& what) const {
-    const std::ptrdiff_t offset = where.offset_debug();
-    if (offset < 0) fail(what);
-    throw InputError(origin + ":" + std::to_string(line_at(offset)) + ": " + what);
-  }
-};
-
-// "<name>" for an element, "text" for character data.
-std::string tag(pugi::xml_node node) {
-  if (node.type() != pugi::node_element) return "text";
-  return "<" + std::string(node.name()) + ">";
-}
-
-bool is(pugi::xml_node node, const char* name) { return std::string_view(node.name()) == name; }
-
-std::string_view trimmed(std::string_view text) {
-  const auto first = text.find_first_not_of(" \t\r\n");
-  if (first == std::string_view::npos) return {};
-  return text.substr(first, text.find_last_not_of(" \t\r\n") - first + 1);
-}
-
-// The whole of `text` as a number of type T, or nothing.
-template <typename T>
-std::optional<T> number(std::string_view text) {
-  T value{};
-  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (text.empty() || error != std::errc() || end != text.data() + text.size()) return std::nullopt;
-  if constexpr (std::is_floating_point_v<T>) {
-    if (!std::isfinite(value)) return std::nullopt;
-  }
-  return value;
-}
+// Reading
 
 // The whole of `text` as an atom index (digits only, no sign), or nothing.
 std::optional<int> index_of(std::string_view text) {
@@ -69,37 +32,15 @@ std::optional<int> index_of(std::string_view text) {
   return number<int>(text);
 }
 
-[[noreturn]] void fail_value(const Source& src, pugi::xml_node node, pugi::xml_attribute attribute,
-                             const char* expected) {
-  src.fail(node, tag(node) + " has " + attribute.name() + "=\"" + attribute.value() +
-                     "\" (expected " + expected + ")");
-}
-
-double required_real(const Source& src, pugi::xml_node node, const char* name) {
-  const pugi::xml_attribute attribute = node.attribute(name);
-  if (!attribute) {
-    src.fail(node, tag(node) + " has no '" + name + "' attribute (expected a number)");
-  }
-  const std::optional<double> value = number<double>(trimmed(attribute.value()));
-  if (!value) fail_value(src, node, attribute, "a number");
-  return *value;
-}
-
 // An attribute LML does not define would be silently lost: refuse it.
 void check_attributes(const Source& src, pugi::xml_node node,
                       std::initializer_list<std::string_view> known, const char* expected) {
   for (const pugi::xml_attribute attribute : node.attributes()) {
-    if (std::find(known.begin(), known.end(), attribute.name()) == known.end()) {
+    if (!xml::is_one_of(attribute.name(), known)) {
       src.fail(node, tag(node) + " has an unknown attribute '" + attribute.name() + "' (expected " +
                          expected + ")");
     }
   }
-}
-
-[[noreturn]] void fail_unexpected(const Source& src, pugi::xml_node child, pugi::xml_node parent,
-                                  const char* expected) {
-  src.fail(child,
-           "unexpected " + tag(child) + " in " + tag(parent) + " (expected " + expected + ")");
 }
 
 // One axis of a direction: absent, "NULL" or a number.
@@ -136,11 +77,7 @@ LmlDirection read_direction(const Source& src, pugi::xml_node node) {
 std::string element_text(pugi::xml_node node) { return std::string(trimmed(node.child_value())); }
 
 bool is_load_type(std::string_view type) {
-  for (const std::string_view known :
-       {"Translation", "Rotation", "Force", "Pressure", "Acceleration"}) {
-    if (type == known) return true;
-  }
-  return false;
+  return xml::is_one_of(type, {"Translation", "Rotation", "Force", "Pressure", "Acceleration"});
 }
 
 // A <load>: its children may come in any order; appliedTo is required, direction and unit
@@ -169,8 +106,8 @@ LmlLoad read_load(const Source& src, pugi::xml_node node) {
       }
     } else if (is(child, "valueEvent")) {
       check_attributes(src, child, {"date", "value"}, "date and value");
-      load.events.push_back(
-          {required_real(src, child, "date"), required_real(src, child, "value")});
+      load.events.push_back({xml::required_number<double>(src, child, "date"),
+                             xml::required_number<double>(src, child, "value")});
     } else if (is(child, "direction")) {
       once(child, has_direction);
       load.direction = read_direction(src, child);
@@ -185,54 +122,13 @@ LmlLoad read_load(const Source& src, pugi::xml_node node) {
   return load;
 }
 
-// The document element; pugixml accepts more than one, XML does not.
-pugi::xml_node single_root(const Source& src, const pugi::xml_document& doc) {
-  const pugi::xml_node root = doc.document_element();
-  for (const pugi::xml_node node : doc.children()) {
-    if (node != root) {
-      src.fail(node, "unexpected " + tag(node) + " outside " + tag(root) +
-                         " (expected one root element)");
-    }
-  }
-  return root;
-}
-
-std::string read_text_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot be opened (expected a readable LML file)");
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
-
 // ---------------------------------------------------------------------------------------------
 // Writing
 
-// A double as a default std::ostream prints it (6 significant digits, printf "%g").
-std::string real(double value) {
-  char buffer[32];
-  const auto result =
-      std::to_chars(buffer, buffer + sizeof buffer, value, std::chars_format::general, 6);
-  return std::string(buffer, result.ptr);
-}
+// LML values are printed as a default std::ostream prints them: 6 significant digits.
+constexpr int kPrecision = 6;
 
-// Text with the characters XML gives a meaning escaped (tabs and newlines too, which a parser
-// would turn into spaces in an attribute).
-std::string escaped(const std::string& text) {
-  std::string out;
-  out.reserve(text.size());
-  for (const char c : text) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\t': out += "&#9;"; break;
-      case '\n': out += "&#10;"; break;
-      case '\r': out += "&#13;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
+std::string real(double value) { return xml::real(value, kPrecision); }
 
 void write_axis(std::string& out, const char* name, const LmlAxis& axis) {
   if (axis.state == LmlAxis::State::Absent) return;
@@ -307,21 +203,14 @@ std::vector<LmlTarget> parse_applied_to(const std::string& applied_to) {
   return targets;
 }
 
-LmlLoads read_lml(const std::string& path) { return parse_lml(read_text_file(path), path); }
+LmlLoads read_lml(const std::string& path) {
+  return parse_lml(xml::read_text_file(path, "LML"), path);
+}
 
 LmlLoads parse_lml(const std::string& text, const std::string& origin) {
   const Source src{text, origin};
-  if (trimmed(text).empty()) src.fail("the file is empty (expected a <loads> document)");
   pugi::xml_document doc;
-  const pugi::xml_parse_result parsed = doc.load_buffer(text.data(), text.size());
-  if (!parsed) {
-    throw InputError(origin + ":" + std::to_string(src.line_at(parsed.offset)) +
-                     ": malformed XML: " + parsed.description() + " (expected well-formed XML)");
-  }
-  const pugi::xml_node root = single_root(src, doc);
-  if (!is(root, "loads")) {
-    src.fail(root, "the root element is " + tag(root) + " (expected <loads>)");
-  }
+  const pugi::xml_node root = xml::load_document(src, doc, "loads");
   LmlLoads loads;
   for (const pugi::xml_node child : root.children()) {
     if (!is(child, "load")) fail_unexpected(src, child, root, "<load>");

@@ -1,92 +1,30 @@
 // Reading and canonical writing of CamiTK's PML format (see pml.hpp).
 #include "io/pml.hpp"
 
-#include <algorithm>
-#include <charconv>
-#include <cmath>
-#include <fstream>
 #include <initializer_list>
-#include <iterator>
+#include <optional>
 #include <ostream>
 #include <pugixml.hpp>
+#include <string>
 #include <string_view>
-#include <type_traits>
 #include <unordered_set>
 
-#include "io/errors.hpp"
+#include "io/xml_util.hpp"
 
 namespace phrenic::io {
 namespace {
 
+using xml::escaped;
+using xml::fail_unexpected;
+using xml::is;
+using xml::real;
+using xml::required_attribute;
+using xml::required_number;
+using xml::Source;
+using xml::tag;
+
 // ---------------------------------------------------------------------------------------------
 // Reading
-
-// The text being parsed and its name, to build "origin:line: what" messages.
-struct Source {
-  const std::string& text;
-  const std::string& origin;
-
-  int line_at(std::ptrdiff_t offset) const {
-    offset = std::clamp<std::ptrdiff_t>(offset, 0, static_cast<std::ptrdiff_t>(text.size()));
-    return 1 + static_cast<int>(std::count(text.begin(), text.begin() + offset, '\n'));
-  }
-  [[noreturn]] void fail(const std::string& what) const { throw InputError(origin + ": " + what); }
-  [[noreturn]] void fail(pugi::xml_node where, const std::string& what) const {
-    const std::ptrdiff_t offset = where.offset_debug();
-    if (offset < 0) fail(what);
-    throw InputError(origin + ":" + std::to_string(line_at(offset)) + ": " + what);
-  }
-};
-
-// "<name>" for an element, "text" for character data.
-std::string tag(pugi::xml_node node) {
-  if (node.type() != pugi::node_element) return "text";
-  return "<" + std::string(node.name()) + ">";
-}
-
-// The attribute's text, with surrounding whitespace removed, as std::from_chars wants it.
-std::string_view trimmed(std::string_view text) {
-  const auto first = text.find_first_not_of(" \t\r\n");
-  if (first == std::string_view::npos) return {};
-  return text.substr(first, text.find_last_not_of(" \t\r\n") - first + 1);
-}
-
-// The whole of `text` as a number of type T, or nothing.
-template <typename T>
-std::optional<T> number(std::string_view text) {
-  T value{};
-  const auto [end, error] = std::from_chars(text.data(), text.data() + text.size(), value);
-  if (text.empty() || error != std::errc() || end != text.data() + text.size()) return std::nullopt;
-  if constexpr (std::is_floating_point_v<T>) {
-    if (!std::isfinite(value)) return std::nullopt;
-  }
-  return value;
-}
-
-pugi::xml_attribute required_attribute(const Source& src, pugi::xml_node node, const char* name,
-                                       const char* expected) {
-  const pugi::xml_attribute attribute = node.attribute(name);
-  if (!attribute) {
-    src.fail(node, tag(node) + " has no '" + name + "' attribute (expected " + expected + ")");
-  }
-  return attribute;
-}
-
-[[noreturn]] void fail_value(const Source& src, pugi::xml_node node, pugi::xml_attribute attribute,
-                             const char* expected) {
-  src.fail(node, tag(node) + " has " + attribute.name() + "=\"" + attribute.value() +
-                     "\" (expected " + expected + ")");
-}
-
-// A required attribute holding a number of type T.
-template <typename T>
-T required_number(const Source& src, pugi::xml_node node, const char* name) {
-  const char* expected = std::is_floating_point_v<T> ? "a number" : "an integer";
-  const pugi::xml_attribute attribute = required_attribute(src, node, name, expected);
-  const std::optional<T> value = number<T>(trimmed(attribute.value()));
-  if (!value) fail_value(src, node, attribute, expected);
-  return *value;
-}
 
 std::optional<std::string> optional_text(pugi::xml_node node, const char* name) {
   const pugi::xml_attribute attribute = node.attribute(name);
@@ -99,30 +37,18 @@ CustomProperties custom_properties(pugi::xml_node node,
                                    std::initializer_list<std::string_view> known) {
   CustomProperties properties;
   for (const pugi::xml_attribute attribute : node.attributes()) {
-    if (std::find(known.begin(), known.end(), attribute.name()) == known.end()) {
-      properties[attribute.name()] = attribute.value();
-    }
+    if (!xml::is_one_of(attribute.name(), known)) properties[attribute.name()] = attribute.value();
   }
   return properties;
 }
-
-[[noreturn]] void fail_unexpected(const Source& src, pugi::xml_node child, pugi::xml_node parent,
-                                  const char* expected) {
-  src.fail(child,
-           "unexpected " + tag(child) + " in " + tag(parent) + " (expected " + expected + ")");
-}
-
-bool is(pugi::xml_node node, const char* name) { return std::string_view(node.name()) == name; }
 
 // Reads one PML document; remembers atom indices to check every atomRef against them.
 class PmlReader {
  public:
   explicit PmlReader(const Source& src) : src_(src) {}
 
+  // `root` is the <physicalModel> element.
   PmlModel read(pugi::xml_node root) {
-    if (!is(root, "physicalModel")) {
-      src_.fail(root, "the root element is " + tag(root) + " (expected <physicalModel>)");
-    }
     PmlModel model;
     model.name = root.attribute("name").value();
     model.properties = custom_properties(root, {"name", "nrOfAtoms", "nrOfExclusiveComponents",
@@ -287,55 +213,8 @@ class PmlReader {
   std::unordered_set<int> atom_indices_;
 };
 
-// The document element; pugixml accepts more than one, XML does not.
-pugi::xml_node single_root(const Source& src, const pugi::xml_document& doc) {
-  const pugi::xml_node root = doc.document_element();
-  for (const pugi::xml_node node : doc.children()) {
-    if (node != root) {
-      src.fail(node, "unexpected " + tag(node) + " outside " + tag(root) +
-                         " (expected one root element)");
-    }
-  }
-  return root;
-}
-
-std::string read_text_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot be opened (expected a readable PML file)");
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
-
 // ---------------------------------------------------------------------------------------------
 // Writing
-
-// A double as a default std::ostream prints it (printf "%.*g"), independent of any locale.
-// 17 significant digits already identify every double, so larger precisions print 17.
-std::string real(double value, int precision) {
-  char buffer[64];
-  const auto result = std::to_chars(buffer, buffer + sizeof buffer, value,
-                                    std::chars_format::general, std::clamp(precision, 1, 17));
-  return std::string(buffer, result.ptr);
-}
-
-// Attribute text with the characters XML gives a meaning escaped; whitespace other than spaces
-// is escaped too, because a parser turns a raw tab or newline in an attribute into a space.
-std::string escaped(const std::string& text) {
-  std::string out;
-  out.reserve(text.size());
-  for (const char c : text) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\t': out += "&#9;"; break;
-      case '\n': out += "&#10;"; break;
-      case '\r': out += "&#13;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
 
 // Colours are display values: always printed with CamiTK's default 6 digits.
 constexpr int kColorPrecision = 6;
@@ -508,20 +387,14 @@ std::vector<const PmlStructuralComponent*> PmlModel::structural_components() con
   return result;
 }
 
-PmlModel read_pml(const std::string& path) { return parse_pml(read_text_file(path), path); }
+PmlModel read_pml(const std::string& path) {
+  return parse_pml(xml::read_text_file(path, "PML"), path);
+}
 
 PmlModel parse_pml(const std::string& text, const std::string& origin) {
   const Source src{text, origin};
-  if (text.find_first_not_of(" \t\r\n") == std::string::npos) {
-    src.fail("the file is empty (expected a <physicalModel> document)");
-  }
   pugi::xml_document doc;
-  const pugi::xml_parse_result parsed = doc.load_buffer(text.data(), text.size());
-  if (!parsed) {
-    throw InputError(origin + ":" + std::to_string(src.line_at(parsed.offset)) +
-                     ": malformed XML: " + parsed.description() + " (expected well-formed XML)");
-  }
-  return PmlReader(src).read(single_root(src, doc));
+  return PmlReader(src).read(xml::load_document(src, doc, "physicalModel"));
 }
 
 void write_pml(std::ostream& out, const PmlModel& model, int precision) {

@@ -457,7 +457,7 @@ LoadedScene load_scene(const std::string& path) {
   }
   const Reader in(path);
   if (!root.IsMap()) in.fail(root, "scene", "expected a map of keys at the top level");
-  in.keys(root, "", {"name", "geometry", "loads", "materials", "stiffness", "fibres", "volumes", "boundaries",
+  in.keys(root, "", {"name", "geometry", "loads", "materials", "elasticity", "stiffness", "fibres", "volumes", "boundaries",
                      "gravity", "activation", "integrator", "measures", "output"});
   LoadedScene out;
   out.path = path;
@@ -482,6 +482,15 @@ LoadedScene load_scene(const std::string& path) {
   const Context cx{in, s.geometry};
   if (root["materials"]) parse_materials(cx, root["materials"], s);
   else in.fail(root, "materials", "missing (which components are rigid, elastic, muscular)");
+  if (const YAML::Node e = root["elasticity"]) {
+    in.keys(e, "elasticity", {"reactions"});
+    if (e["reactions"]) {
+      const std::string r = in.text(e["reactions"], "elasticity.reactions");
+      if (r == "equal") s.reactions = sim::Reactions::Equal;
+      else if (r == "gradient") s.reactions = sim::Reactions::Gradient;
+      else in.fail(e["reactions"], "elasticity.reactions", "'" + r + "' is not equal or gradient");
+    }
+  }
   if (root["stiffness"]) parse_stiffness(cx, root["stiffness"], s);
   if (root["fibres"]) parse_fibres(cx, root["fibres"], s);
   if (root["volumes"]) parse_volumes(cx, root["volumes"], s);

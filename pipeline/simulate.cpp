@@ -45,15 +45,13 @@ json measures_json(const sim::Measures& ms) {
   return {{"delta_V_ml", ms.delta_V_ml},           {"delta_V_percent", ms.delta_V_percent},
           {"delta_L_mm", ms.delta_L_mm},           {"delta_H_mm", ms.delta_H_mm},
           {"delta_H_left_mm", ms.delta_H_left_mm}, {"delta_H_right_mm", ms.delta_H_right_mm},
-          {"delta_R_mm", ms.delta_R_mm},           {"delta_V_left_ml", ms.delta_V_left_ml},
-          {"delta_V_right_ml", ms.delta_V_right_ml}};
+          {"delta_R_mm", ms.delta_R_mm}};
 }
 
 std::string csv_header(const sim::Model& m) {
   std::string h = "t_s,activation,kinetic_energy,max_displacement_mm";
   for (const auto& v : m.volumes) h += ",volume_" + v.name + "_mm3";
   h += ",delta_V_ml,delta_V_percent,delta_L_mm,delta_H_mm,delta_H_left_mm,delta_H_right_mm,delta_R_mm";
-  h += ",delta_V_left_ml,delta_V_right_ml";
   return h;
 }
 
@@ -65,7 +63,7 @@ std::string csv_row(const sim::Sample& s) {
   const auto& ms = s.measures;
   out << ',' << ms.delta_V_ml << ',' << ms.delta_V_percent << ',' << ms.delta_L_mm << ','
       << ms.delta_H_mm << ',' << ms.delta_H_left_mm << ',' << ms.delta_H_right_mm << ','
-      << ms.delta_R_mm << ',' << ms.delta_V_left_ml << ',' << ms.delta_V_right_ml;
+      << ms.delta_R_mm;
   return out.str();
 }
 
@@ -93,6 +91,7 @@ json parameters_json(const LoadedScene& scene, const sim::Model& m) {
   for (double s : m.fibres.scale) active += s > 0;
   return {{"materials", materials},
           {"stiffness_factors", stiffness},
+          {"reactions", spec.reactions == sim::Reactions::Gradient ? "gradient" : "equal"},
           {"k_muscle", spec.fibres ? spec.fibres->k_muscle : 0.0},
           {"fibres", m.fibres.size()},
           {"active_fibres", active},
@@ -101,6 +100,8 @@ json parameters_json(const LoadedScene& scene, const sim::Model& m) {
           {"substep_s", m.integrator.time_step / m.substeps},
           {"stable_substep_s", std::isfinite(m.stable_step) ? json(m.stable_step) : json(nullptr)},
           {"omega_max_per_s", m.omega_max},
+          {"flutter_checked", m.flutter_checked},
+          {"growth_rate_per_s", m.flutter_checked ? json(m.growth_rate) : json(nullptr)},
           {"duration_s", m.integrator.duration},
           {"damping_per_s", m.integrator.damping},
           {"safety", m.integrator.safety},

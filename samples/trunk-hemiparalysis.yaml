@@ -23,7 +23,7 @@ stiffness:
     factor: 0.5
 
 fibres:
-  k_muscle: 2600
+  k_muscle: 2700
   # vertical fibres of the zone of apposition: from the costal insertion (the diaphragm's rim)
   # up along the lateral wall
   generate:
@@ -54,7 +54,7 @@ activation: {profile: paper}
 integrator:
   time_step: 0.001
   duration: 4.5
-  damping: 30
+  damping: 60
 
 measures:
   diaphragm: diaphragme

@@ -5,6 +5,7 @@ add_library(phrenic_sim
   activation.cpp
   compile.cpp
   step.cpp
+  stability.cpp
   monitors.cpp
 )
 target_include_directories(phrenic_sim PUBLIC ${PROJECT_SOURCE_DIR})

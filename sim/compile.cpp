@@ -9,6 +9,7 @@
 #include "sim/geometry.hpp"
 #include "sim/model.hpp"
 #include "sim/shape_memory.hpp"
+#include "sim/stability.hpp"
 #include "sim/step.hpp"
 #include "sim/volume.hpp"
 
@@ -218,6 +219,7 @@ void compile_shape_memory(const SceneSpec& s, Model& m) {
   const std::vector<double> k = m.shape.k;
   Model::ShapeMemory& sm = m.shape;
   sm = {};
+  sm.gradient_reactions = s.reactions == Reactions::Gradient;
   sm.offset.push_back(0);
   int fallbacks = 0, unordered = 0, isolated = 0;
   std::vector<const Vec3*> q;
@@ -443,6 +445,8 @@ void compile_measures(const SceneSpec& s, const Index& index, Model& m) {
 }
 
 // The substep from the explicit stability bound h < 2/ω, with the scene's safety factor.
+constexpr int kFlutterAxes = 1200;
+
 void compile_stability(Model& m) {
   double a_max = 0;
   if (m.activation.table) {
@@ -463,6 +467,36 @@ void compile_stability(Model& m) {
   } else {
     m.stable_step = kInf;
     m.substeps = 1;
+  }
+
+  // Modes the damping must hold down (non-conservative shape memory), at rest, with the fibres
+  // relaxed and at their strongest.
+  bool driven = !m.gravity.isZero() || !m.focal.empty() || !m.moving_imposed.empty() || (m.fibres.size() && a_max > 0);
+  for (const auto& v : m.volumes) driven = driven || v.pressure != 0 || v.rest_scale;
+  for (double a : {0.0, m.fibres.size() ? a_max : 0.0}) {
+    const FlutterCheck check = check_flutter(m, m.rest, a, kFlutterAxes);
+    if (!check.checked) {
+      m.notes.push_back("flutter check skipped: " + std::to_string(check.axes) + " free axes (the dense check takes at most " +
+                        std::to_string(kFlutterAxes) + ")");
+      break;
+    }
+    m.flutter_checked = true;
+    m.growth_rate = std::max(m.growth_rate, check.growth_rate);
+    // A mode that grows by more than 10 % over the run is refused, when something can excite it
+    // (a model nothing drives stays exactly at rest).
+    if (check.growth_rate * std::max(m.integrator.duration, 1.0) <= 0.1) continue;
+    if (!driven) {
+      m.notes.push_back("a mode grows at " + std::to_string(check.growth_rate) + " 1/s at rest, but nothing drives the model");
+      continue;
+    }
+    if (check.statically_unstable)
+      fail("the rest shape is not a stable equilibrium at activation ", a, ": a mode grows at ", check.growth_rate,
+           " 1/s whatever the damping (M^-1 dF/dx has the eigenvalue ", check.worst_real, " ± ", std::abs(check.worst_imag),
+           "i 1/s^2): shape memory's equally shared reactions are not conservative; use elasticity.reactions: gradient, or check the materials and boundary conditions");
+    fail("integrator.damping: ", m.integrator.damping, " 1/s lets a mode grow at ", check.growth_rate,
+         " 1/s at rest (activation ", a, "): shape memory's shared reactions are not conservative, and M^-1 dF/dx has the eigenvalues ",
+         check.worst_real, " ± ", std::abs(check.worst_imag), "i 1/s^2; use damping >= ", std::ceil(check.required_damping * 1.01),
+         " 1/s, lower the stiffnesses, or use elasticity.reactions: gradient");
   }
 }
 

@@ -40,6 +40,7 @@ struct Model {
     std::vector<double> gamma0;       // |P − G| at rest
     std::vector<double> k;
     std::vector<char> full_frame;     // 0: distance memory fallback
+    bool gradient_reactions = false;  // reactions from the energy's gradient, not equal shares
     size_t size() const { return particle.size(); }
   } shape;
 
@@ -99,6 +100,8 @@ struct Model {
   int substeps = 1;                   // per time_step, from the stability bound
   double stable_step = 0;             // s, the largest stable substep estimated at compile
   double omega_max = 0;               // 1/s, the largest natural frequency estimated
+  bool flutter_checked = false;       // the dense check of growing modes ran (sim/stability.hpp)
+  double growth_rate = -kInf;         // 1/s, the fastest-growing mode at rest (< 0: all decay)
 
   // For monitors, measures and frames.
   MeasureSpec measures;

@@ -12,7 +12,6 @@ namespace {
 struct Shape {
   double volume = 0, fibre_length = 0, height = -kInf, height_left = -kInf, height_right = -kInf;
   double width = 0;
-  double volume_left = 0, volume_right = 0;
 };
 
 // Is the rest position on the left of the diaphragm's rest centroid?
@@ -33,14 +32,6 @@ Shape shape_of(const Model& m, const std::vector<Vec3>& x) {
   Vec3 centre = Vec3::Zero();
   for (int p : m.diaphragm) centre += m.rest[p];
   centre /= double(m.diaphragm.size());
-  if (m.pulmonary >= 0 && m.volumes[m.pulmonary].plane_cap) {
-    const auto& v = m.volumes[m.pulmonary];
-    for (const auto& t : v.triangles) {
-      const double part = plane_capped_volume(x, {t}, m.measures.superior, v.top);
-      const Vec3 rest_centroid = (m.rest[t[0]] + m.rest[t[1]] + m.rest[t[2]]) / 3;
-      (on_left(m, rest_centroid, centre) ? s.volume_left : s.volume_right) += part;
-    }
-  }
   double lo = kInf, hi = -kInf;
   for (int p : m.diaphragm) {
     const double h = m.measures.superior.dot(x[p]);
@@ -61,8 +52,7 @@ Shape shape_of(const Model& m, const std::vector<Vec3>& x) {
 
 MeasureBaseline measure_baseline(const Model& m) {
   const Shape s = shape_of(m, m.rest);
-  return {s.volume, s.fibre_length, s.height, s.height_left, s.height_right, s.width,
-          s.volume_left, s.volume_right};
+  return {s.volume, s.fibre_length, s.height, s.height_left, s.height_right, s.width};
 }
 
 Sample sample(const Model& m, const State& st, const MeasureBaseline& b) {
@@ -79,8 +69,6 @@ Sample sample(const Model& m, const State& st, const MeasureBaseline& b) {
   if (m.pulmonary >= 0) {
     ms.delta_V_ml = (s.volume - b.volume) / 1000;
     ms.delta_V_percent = 100 * (s.volume - b.volume) / b.volume;
-    ms.delta_V_left_ml = (s.volume_left - b.volume_left) / 1000;
-    ms.delta_V_right_ml = (s.volume_right - b.volume_right) / 1000;
   }
   if (m.fibres.size()) ms.delta_L_mm = b.fibre_length - s.fibre_length;
   if (!m.diaphragm.empty()) {

@@ -10,9 +10,6 @@
 //         l·(x_rest − c), c the diaphragm's rest centroid).
 //   ΔR  = R(t) − R(0): change of transverse length, R = max − min of l·x over the diaphragm's
 //         moving (not held) particles.
-//   ΔV_left / ΔV_right: the parts of ΔV swept by the triangles whose rest centroid lies on each
-//         side (plane-capped pulmonary volumes only, where the volume is a sum over triangles);
-//         < 0 when that hemidiaphragm moves up into the thorax.
 #pragma once
 #include "sim/model.hpp"
 #include <vector>
@@ -24,7 +21,6 @@ struct Measures {
   double delta_L_mm = 0;
   double delta_H_mm = 0, delta_H_left_mm = 0, delta_H_right_mm = 0;
   double delta_R_mm = 0;
-  double delta_V_left_ml = 0, delta_V_right_ml = 0;
 };
 
 struct Sample {
@@ -39,7 +35,6 @@ struct Sample {
 // The reference quantities of the rest state that measures are differences from.
 struct MeasureBaseline {
   double volume = 0, fibre_length = 0, height = 0, height_left = 0, height_right = 0, width = 0;
-  double volume_left = 0, volume_right = 0;
 };
 MeasureBaseline measure_baseline(const Model& model);
 Sample sample(const Model& model, const State& state, const MeasureBaseline& baseline);

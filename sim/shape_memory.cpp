@@ -26,16 +26,39 @@ bool neighbourhood_frame(const Vec3* const* q, int m, int ref, LocalFrame& f) {
     size2 += current.squaredNorm();
     previous = current;
   }
-  const double area_norm = area.norm();
-  if (!(area_norm > kDegenerate * size2)) return false;
-  f.n = area / area_norm;
-  const Vec3 r = *q[ref] - f.g;
-  const Vec3 tangent = r - r.dot(f.n) * f.n;
-  const double tangent_norm = tangent.norm();
-  if (!(tangent_norm > kDegenerate * r.norm())) return false;
-  f.t1 = tangent / tangent_norm;
+  f.area_norm = area.norm();
+  if (!(f.area_norm > kDegenerate * size2)) return false;
+  f.n = area / f.area_norm;
+  f.r = *q[ref] - f.g;
+  const Vec3 tangent = f.r - f.r.dot(f.n) * f.n;
+  f.tangent_norm = tangent.norm();
+  if (!(f.tangent_norm > kDegenerate * f.r.norm())) return false;
+  f.t1 = tangent / f.tangent_norm;
   f.t2 = f.n.cross(f.t1);
   return true;
+}
+
+void frame_reactions(const Vec3* const* q, int m, int ref, const LocalFrame& f, const Vec3& local,
+                     const Vec3& force, Vec3* reaction) {
+  // φ = w·P_minE, w = force; P_minE = G + c1 t1 + c2 (n × t1) + c3 n. Adjoints, back to front:
+  const Vec3& w = force;
+  const Vec3 d_t1 = local[0] * w + local[1] * w.cross(f.n);
+  Vec3 d_n = local[2] * w + local[1] * f.t1.cross(w);
+  // t1 = t̃/|t̃|, t̃ = r − (r·n) n
+  const Vec3 d_tangent = (d_t1 - f.t1 * f.t1.dot(d_t1)) / f.tangent_norm;
+  const double along = f.n.dot(d_tangent);
+  const Vec3 d_r = d_tangent - along * f.n;
+  d_n -= along * f.r + f.r.dot(f.n) * d_tangent;
+  // n = A/|A|, A = Σ Q_k × Q_k+1: ∂(a·A)/∂Q_j = (Q_j+1 − Q_j−1) × a
+  const Vec3 d_area = (d_n - f.n * f.n.dot(d_n)) / f.area_norm;
+  // G = ΣQ/m is reached directly and through r = Q_ref − G
+  const Vec3 through_centre = (w - d_r) / m;
+  for (int j = 0; j < m; ++j) {
+    const Vec3& next = *q[(j + 1) % m];
+    const Vec3& prev = *q[(j + m - 1) % m];
+    reaction[j] = -(through_centre + (next - prev).cross(d_area));
+  }
+  reaction[ref] -= d_r;
 }
 
 int choose_reference(const Vec3* const* q, int m) {

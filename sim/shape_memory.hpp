@@ -7,8 +7,17 @@
 // γ0 (sin α0 cos β0, sin α0 sin β0, cos α0). The target P_minE = G + the same combination of the
 // current frame: equal to P at rest and unchanged by rigid motions.
 //
+// The force k (P_minE − P) acts on P. Its reaction on the neighbours is, by the scene's choice:
+// - Equal (the paper's model): −F/m on each, which conserves momentum but is not the gradient
+//   of an energy: M⁻¹∂F/∂x is not symmetric, and on the trunk it has complex and small positive
+//   real eigenvalues, modes that grow at rest unless damped (compile checks, sim/stability.hpp);
+// - Gradient: −(∂P_minE/∂Q_j)ᵀ F on neighbour j, so that the forces are minus the gradient of
+//   E = ½ k |P − P_minE|²: momentum and angular momentum are conserved and the rest shape is a
+//   stable equilibrium. This version resists less the sliding of a surface along itself.
+//
 // Fallback (one or two neighbours, collinear neighbours, a frame that degenerates while
-// running): distance memory, P_minE = G + γ0 (P − G)/|P − G|, which keeps |P − G| = γ0.
+// running): distance memory, P_minE = G + γ0 (P − G)/|P − G|, which keeps |P − G| = γ0; its
+// energy ½ k (|P − G| − γ0)² makes the reactions the equal shares −F/m.
 #pragma once
 #include "sim/spec.hpp"
 
@@ -16,6 +25,9 @@ namespace phrenic::sim {
 
 struct LocalFrame {
   Vec3 g, t1, t2, n;
+  Vec3 r;                    // Q_ref − G
+  double area_norm = 0;      // |vector area|
+  double tangent_norm = 0;   // |tangent part of r|
 };
 
 // Builds the frame of neighbours q[0..m); false when it degenerates (fewer than three
@@ -32,6 +44,11 @@ int choose_reference(const Vec3* const* q, int m);
 inline Vec3 shape_target(const LocalFrame& f, const Vec3& local) {
   return f.g + local[0] * f.t1 + local[1] * f.t2 + local[2] * f.n;
 }
+
+// reaction[j] = −(∂P_minE/∂Q_j)ᵀ force, for the frame f of neighbours q[0..m) (reverse-mode
+// derivative of G, n, t1 and t2).
+void frame_reactions(const Vec3* const* q, int m, int ref, const LocalFrame& f, const Vec3& local,
+                     const Vec3& force, Vec3* reaction);
 
 // The distance-memory target; P itself when P sits on G.
 Vec3 distance_target(const Vec3& g, const Vec3& p, double gamma0);

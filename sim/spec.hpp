@@ -153,10 +153,15 @@ struct OutputSpec {
   int monitor_every = 10;      // steps between monitors.csv rows
 };
 
+// How shape memory's reaction reaches the neighbours (sim/shape_memory.hpp): shared equally
+// (the paper's model) or as the gradient of its energy (conservative).
+enum class Reactions { Equal, Gradient };
+
 struct SceneSpec {
   std::string name;
   GeometrySpec geometry;
   std::vector<MaterialSpec> materials;
+  Reactions reactions = Reactions::Equal;
   std::vector<StiffnessRegion> stiffness;
   std::optional<FibreSpec> fibres;
   std::vector<VolumeSpec> volumes;

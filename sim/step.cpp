@@ -1,7 +1,6 @@
 #include "sim/step.hpp"
 
 #include <cmath>
-#include <random>
 #include <sstream>
 
 #include "sim/shape_memory.hpp"
@@ -11,31 +10,30 @@ namespace phrenic::sim {
 
 namespace {
 
-// Shape memory: k (P_minE − P) on P, its reaction shared equally by the neighbours.
+// Shape memory: k (P_minE − P) on P, its reaction on the neighbours (sim/shape_memory.hpp).
 void shape_memory_forces(const Model& m, const std::vector<Vec3>& x, std::vector<Vec3>& f) {
   const auto& sm = m.shape;
-  const Vec3* q[64];
-  std::vector<const Vec3*> q_large;
+  std::vector<const Vec3*> nbr;
+  std::vector<Vec3> reaction;
   for (size_t e = 0; e < sm.size(); ++e) {
     const int p = sm.particle[e];
     const int begin = sm.offset[e], count = sm.offset[e + 1] - begin;
-    const Vec3** nbr = q;
-    if (count > 64) {
-      q_large.resize(count);
-      nbr = q_large.data();
-    }
+    nbr.resize(count);
+    reaction.resize(count);
     for (int i = 0; i < count; ++i) nbr[i] = &x[sm.neighbours[begin + i]];
     LocalFrame frame;
-    Vec3 target;
-    if (sm.full_frame[e] && neighbourhood_frame(nbr, count, sm.ref[e], frame)) {
-      target = shape_target(frame, sm.local[e]);
-    } else {
-      target = distance_target(neighbourhood_centre(nbr, count), x[p], sm.gamma0[e]);
-    }
+    const bool full = sm.full_frame[e] && neighbourhood_frame(nbr.data(), count, sm.ref[e], frame);
+    const Vec3 target = full ? shape_target(frame, sm.local[e])
+                             : distance_target(neighbourhood_centre(nbr.data(), count), x[p], sm.gamma0[e]);
     const Vec3 force = sm.k[e] * (target - x[p]);
     f[p] += force;
-    const Vec3 share = force / count;
-    for (int i = 0; i < count; ++i) f[sm.neighbours[begin + i]] -= share;
+    if (full && sm.gradient_reactions) {
+      frame_reactions(nbr.data(), count, sm.ref[e], frame, sm.local[e], force, reaction.data());
+      for (int i = 0; i < count; ++i) f[sm.neighbours[begin + i]] += reaction[i];
+    } else {
+      const Vec3 share = force / count;
+      for (int i = 0; i < count; ++i) f[sm.neighbours[begin + i]] -= share;
+    }
   }
 }
 
@@ -82,6 +80,28 @@ double kinetic_energy(const Model& m, const std::vector<Vec3>& v) {
 }
 
 }  // namespace
+
+double internal_energy(const Model& m, const std::vector<Vec3>& x, double a) {
+  double e = 0;
+  const auto& sm = m.shape;
+  std::vector<const Vec3*> nbr;
+  for (size_t i = 0; i < sm.size(); ++i) {
+    const int p = sm.particle[i];
+    const int begin = sm.offset[i], count = sm.offset[i + 1] - begin;
+    nbr.resize(count);
+    for (int j = 0; j < count; ++j) nbr[j] = &x[sm.neighbours[begin + j]];
+    LocalFrame frame;
+    if (sm.full_frame[i] && neighbourhood_frame(nbr.data(), count, sm.ref[i], frame)) {
+      e += 0.5 * sm.k[i] * (x[p] - shape_target(frame, sm.local[i])).squaredNorm();
+    } else {
+      const double stretch = (x[p] - neighbourhood_centre(nbr.data(), count)).norm() - sm.gamma0[i];
+      e += 0.5 * sm.k[i] * stretch * stretch;
+    }
+  }
+  for (size_t f = 0; f < m.fibres.size(); ++f)
+    e += 0.5 * a * m.fibres.scale[f] * m.fibres.k[f] * (x[m.fibres.ends[f][1]] - x[m.fibres.ends[f][0]]).squaredNorm();
+  return e;
+}
 
 void internal_forces(const Model& m, const std::vector<Vec3>& x, double a, std::vector<Vec3>& f) {
   for (auto& v : f) v.setZero();
@@ -177,42 +197,6 @@ Status step(const Model& m, State& s) {
     status = {Status::Code::Diverged, out.str()};
   }
   return status;
-}
-
-double estimate_omega_max(const Model& m, const std::vector<Vec3>& x0, double a) {
-  // Power iteration on M⁻¹ J over free axes, J v by central differences.
-  std::vector<Vec3> v(m.n, Vec3::Zero()), xp(x0), xm(x0), fp(m.n), fm(m.n);
-  std::mt19937 rng(12345);
-  std::uniform_real_distribution<double> uni(-1, 1);
-  double norm = 0;
-  for (int p = 0; p < m.n; ++p) {
-    if (m.inv_mass[p] == 0) continue;
-    v[p] = Vec3(uni(rng), uni(rng), uni(rng)).cwiseProduct(m.free_axes[p]);
-    norm += v[p].squaredNorm();
-  }
-  if (norm == 0) return 0;
-  norm = std::sqrt(norm);
-  for (auto& e : v) e /= norm;
-  double lambda = 0;
-  const double eps = 1e-6 * m.size;
-  for (int it = 0; it < 60; ++it) {
-    for (int p = 0; p < m.n; ++p) {
-      xp[p] = x0[p] + eps * v[p];
-      xm[p] = x0[p] - eps * v[p];
-    }
-    position_forces(m, xp, a, fp);
-    position_forces(m, xm, a, fm);
-    double w2 = 0;
-    for (int p = 0; p < m.n; ++p) {
-      v[p] = ((fp[p] - fm[p]) / (2 * eps) * m.inv_mass[p]).cwiseProduct(m.free_axes[p]);
-      w2 += v[p].squaredNorm();
-    }
-    const double w = std::sqrt(w2);
-    if (!(w > 0)) break;
-    lambda = std::max(lambda, w);
-    for (auto& e : v) e /= w;
-  }
-  return std::sqrt(lambda);
 }
 
 }  // namespace phrenic::sim

@@ -17,6 +17,11 @@ struct Status {
 void internal_forces(const Model& model, const std::vector<Vec3>& x, double a,
                      std::vector<Vec3>& f);
 
+// The energy of the internal forces: Σ ½ k |P − P_minE|² (distance memory:
+// ½ k (|P − G| − γ0)²) + Σ ½ A s k_muscle |P_j − P_i|². internal_forces = −∂E/∂x exactly when
+// the reactions are the gradient's (Reactions::Gradient); with equal shares they are not.
+double internal_energy(const Model& model, const std::vector<Vec3>& x, double a);
+
 // Internal forces plus the cavities' pressure at activation a: the forces that depend on positions.
 void position_forces(const Model& model, const std::vector<Vec3>& x, double a,
                      std::vector<Vec3>& f);
@@ -36,9 +41,5 @@ bool project_volumes(const Model& model, double t, std::vector<Vec3>& x,
 
 // Advances the state by one time_step, in model.substeps substeps.
 Status step(const Model& model, State& state);
-
-// Largest natural frequency ω (1/s) of the linearised internal forces about x at activation a,
-// by power iteration on M⁻¹ ∂F/∂x (position_forces) over the free axes (finite-difference products).
-double estimate_omega_max(const Model& model, const std::vector<Vec3>& x, double a);
 
 }  // namespace phrenic::sim

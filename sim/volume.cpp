@@ -78,14 +78,19 @@ std::array<double, 4> volume_cubic(const std::vector<Vec3>& x, const std::vector
 namespace {
 
 // Newton's method on the cubic from a starting guess; a few steps polish a closed-form root.
+// A step is kept only when it lowers the residual (near a double root f' vanishes and a full
+// step would throw the root away).
 double polish_root(const std::array<double, 4>& c, double r) {
-  for (int it = 0; it < 8; ++it) {
-    const double f = ((c[3] * r + c[2]) * r + c[1]) * r + c[0];
+  auto f = [&](double x) { return ((c[3] * x + c[2]) * x + c[1]) * x + c[0]; };
+  double fr = f(r);
+  for (int it = 0; it < 8 && fr != 0; ++it) {
     const double df = (3 * c[3] * r + 2 * c[2]) * r + c[1];
     if (df == 0) break;
-    const double step = f / df;
-    r -= step;
-    if (std::abs(step) <= 1e-17 * std::abs(r)) break;
+    const double next = r - fr / df;
+    const double fnext = f(next);
+    if (!(std::abs(fnext) < std::abs(fr))) break;
+    r = next;
+    fr = fnext;
   }
   return r;
 }
@@ -122,6 +127,20 @@ std::vector<double> real_roots(const std::array<double, 4>& c) {
       const double big = -std::copysign(std::cbrt(std::abs(r) + std::sqrt(r * r - q3)), r);
       const double small = big == 0 ? 0 : q / big;
       roots.push_back(big + small - a / 3);
+      // At (or within rounding of) a double root the formula keeps only the simple root: the
+      // double one sits at a critical point, a root of 3 c3 λ² + 2 c2 λ + c1 (solved without
+      // cancellation), where the cubic touches zero.
+      const double disc = 4 * c[2] * c[2] - 12 * c[3] * c[1];
+      if (disc >= 0) {
+        const double qd = -0.5 * (2 * c[2] + std::copysign(std::sqrt(disc), c[2]));
+        std::vector<double> critical;
+        if (qd != 0) critical = {qd / (3 * c[3]), c[1] / qd};
+        for (double x : critical) {
+          const double f = ((c[3] * x + c[2]) * x + c[1]) * x + c[0];
+          const double size = std::abs(c[3] * x * x * x) + std::abs(c[2] * x * x) + std::abs(c[1] * x) + std::abs(c[0]);
+          if (std::abs(f) <= 1e-12 * size) roots.push_back(x);
+        }
+      }
     }
   }
   for (double& x : roots) x = polish_root(c, x);
