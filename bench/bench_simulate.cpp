@@ -79,7 +79,7 @@ int main(int argc, char** argv) {
   }
   const int max_refine = quick ? 3 : 5;
 
-  std::printf("# Throughput: the healthy sample (4.5 s of breathing, dt = 1 ms), one core\n");
+  std::printf("# Throughput: the healthy sample's inspiration (0-2 s, dt = 1 ms), one core\n");
   std::printf("%8s %10s %9s %12s %14s %16s %10s\n", "refine", "particles", "moving", "substeps", "steps/s",
               "ns/particle/sub", "vs 252");
   double baseline = 0;
@@ -87,7 +87,7 @@ int main(int argc, char** argv) {
     const auto scene = healthy_scene(samples, refine);
     const sim::Model m = sim::compile(scene.spec);
     // short scenes repeat until they have run at least half a second
-    double until = m.integrator.duration;
+    const double until = m.activation.end_inspiration();
     Run r = simulate(m, until);
     while (r.wall_s < 0.5 && refine < 3) {
       const Run again = simulate(m, until);

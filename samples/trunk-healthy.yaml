@@ -4,13 +4,17 @@ name: trunk-healthy
 geometry:
   pml: human-trunk.pml
 
+# shape memory's reactions as the gradient of its energy: conservative, so the rest shape is a
+# stable equilibrium at every stiffness and resolution (docs/model.md)
+elasticity: {reactions: gradient}
+
 materials:
   cage_tho: {kind: rigid}
   sternum: {kind: rigid}
   "rib_*": {kind: rigid}
-  cartillage: {kind: elastic, k_elasticity: 200000}
-  diaphragme: {kind: muscular, k_elasticity: 200000}
-  abdomen: {kind: elastic, k_elasticity: 300000}
+  cartillage: {kind: elastic, k_elasticity: 1000000}
+  diaphragme: {kind: muscular, k_elasticity: 1000000}
+  abdomen: {kind: elastic, k_elasticity: 100000}
 
 stiffness:
   # the central tendon (the five central particles, between the domes) is twice as stiff
@@ -19,7 +23,7 @@ stiffness:
     factor: 2
 
 fibres:
-  k_muscle: 2700
+  k_muscle: 5000
   # vertical fibres of the zone of apposition: from the costal insertion (the diaphragm's rim)
   # up along the lateral wall
   generate:
@@ -46,7 +50,7 @@ activation: {profile: paper}
 integrator:
   time_step: 0.001
   duration: 4.5
-  damping: 60
+  damping: 30
 
 measures:
   diaphragm: diaphragme
