@@ -17,6 +17,8 @@ find_package(pugixml REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(assimp REQUIRED)
+find_package(CGAL REQUIRED)
 
 # One library per top-level folder: io (files), sim (the discrete model, knows no files),
 # pipeline (stages, scene files, command line, reports).

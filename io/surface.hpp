@@ -19,6 +19,10 @@ struct Surface {
   std::vector<std::array<int, 3>> triangles;
   std::vector<std::array<int, 2>> lines;     // polylines split into segments (VTK lines)
   std::vector<DataArray> point_data;         // per-vertex arrays, each vertices.size() long
+  // Region labels: empty, or one per triangle, indexing region_names (a PML component, an OBJ
+  // group or object, a glTF mesh).
+  std::vector<int> triangle_region;
+  std::vector<std::string> region_names;
 };
 
 }  // namespace phrenic::io

@@ -9,6 +9,8 @@ add_executable(phrenic_tests
   test_forces.cpp
   test_scene.cpp
   test_samples.cpp
+  test_surface_io.cpp
+  test_validate.cpp
 )
 target_link_libraries(phrenic_tests PRIVATE phrenic_pipeline GTest::gtest_main yaml-cpp)
 target_compile_definitions(phrenic_tests PRIVATE

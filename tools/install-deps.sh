@@ -4,7 +4,7 @@ set -euo pipefail
 packages=(
   build-essential cmake
   libeigen3-dev libyaml-cpp-dev libpugixml-dev nlohmann-json3-dev libcli11-dev
-  libgtest-dev
+  libgtest-dev libcgal-dev libgmp-dev libmpfr-dev libboost-dev libassimp-dev
 )
 missing=()
 for p in "${packages[@]}"; do
