@@ -1,3 +1,6 @@
 add_executable(bench_simulate bench_simulate.cpp)
 target_link_libraries(bench_simulate PRIVATE phrenic_pipeline)
 target_compile_definitions(bench_simulate PRIVATE PHRENIC_SAMPLES="${PROJECT_SOURCE_DIR}/samples")
+
+add_executable(bench_mesh bench_mesh.cpp)
+target_link_libraries(bench_mesh PRIVATE phrenic_mesh)

@@ -1,4 +1,6 @@
 add_library(phrenic_pipeline
+  files.cpp
+  mesh_stage.cpp
   pml_geometry.cpp
   scene.cpp
   simulate.cpp

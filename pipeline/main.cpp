@@ -4,8 +4,15 @@
 
 #include <filesystem>
 #include <iostream>
+#include <sstream>
 
 #include "io/errors.hpp"
+#include "io/lml.hpp"
+#include "io/pml.hpp"
+#include "io/surface_io.hpp"
+#include "io/validate.hpp"
+#include "pipeline/files.hpp"
+#include "pipeline/mesh_stage.hpp"
 #include "pipeline/scene.hpp"
 #include "pipeline/simulate.hpp"
 #include "sim/model.hpp"
@@ -15,11 +22,16 @@ namespace {
 namespace fs = std::filesystem;
 using namespace phrenic;
 
+std::string extension(const std::string& path) {
+  std::string e = fs::path(path).extension().string();
+  for (auto& c : e) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return e;
+}
+
 int run_simulate(const std::string& scene_path, const std::string& loads, const std::string& out_dir,
                  bool no_frames, bool quiet) {
-  const std::string ext = fs::path(scene_path).extension().string();
   pipeline::LoadedScene scene;
-  if (ext == ".pml") {
+  if (extension(scene_path) == ".pml") {
     std::string lml = loads;
     const fs::path beside = fs::path(scene_path).replace_extension(".lml");
     if (lml.empty() && fs::exists(beside)) lml = beside.string();
@@ -58,6 +70,52 @@ int run_simulate(const std::string& scene_path, const std::string& loads, const 
   return 0;
 }
 
+int run_check(const std::string& path, bool json, bool no_self_intersections) {
+  const io::ReadResult read = io::read_surface(path);
+  io::ValidateOptions options;
+  options.self_intersections = !no_self_intersections;
+  const io::MeshReport report = io::validate(read.surface, options);
+  const nlohmann::json j = pipeline::report_json(path, read, report);
+  if (json) {
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  std::cout << path << ": " << read.format << ", " << report.vertices << " vertices, " << report.faces
+            << " faces, " << report.components << " component(s), " << report.boundary_edges
+            << " boundary edges, " << (report.closed ? "closed" : "open") << ", "
+            << (report.manifold ? "manifold" : "not manifold");
+  if (report.closed) std::cout << ", volume " << report.volume_mm3 / 1000 << " ml";
+  std::cout << "\n";
+  for (const auto& n : read.notes) std::cout << "  note: " << n << "\n";
+  for (const auto& w : report.warnings) std::cout << "  warning: " << w << "\n";
+  for (const auto& p : report.problems) std::cout << "  problem: " << p << "\n";
+  return 0;
+}
+
+int run_convert(const std::string& in, const std::string& out, const std::vector<std::string>& repairs,
+                const std::vector<double>& superior, bool quiet) {
+  const std::string ein = extension(in), eout = extension(out);
+  // PML and LML to themselves: CamiTK's canonical form, everything the file holds kept.
+  if ((ein == ".pml" && eout == ".pml") || (ein == ".lml" && eout == ".lml")) {
+    if (!repairs.empty()) throw io::InputError("--repair: a PML or LML model is converted as it is");
+    pipeline::write_file_atomically(out, ein == ".pml" ? io::to_pml_string(io::read_pml(in)) : io::to_lml_string(io::read_lml(in)));
+    if (!quiet) std::cerr << "convert: wrote " << out << " (canonical " << (ein == ".pml" ? "PML" : "LML") << ")\n";
+    return 0;
+  }
+  io::ReadResult read = io::read_surface(in);
+  io::RepairOptions options = pipeline::parse_repairs(repairs);
+  if (superior.size() == 3) options.superior = {superior[0], superior[1], superior[2]};
+  const std::vector<std::string> done = io::repair(read.surface, options);
+  io::write_surface(out, read.surface);
+  if (!quiet) {
+    for (const auto& n : read.notes) std::cerr << "convert: read: " << n << "\n";
+    for (const auto& d : done) std::cerr << "convert: repair: " << d << "\n";
+    std::cerr << "convert: wrote " << out << " (" << read.surface.vertices.size() << " vertices, "
+              << read.surface.triangles.size() << " triangles)\n";
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -73,6 +131,24 @@ int main(int argc, char** argv) {
   simulate->add_flag("--no-frames", no_frames, "write no .vtp frames");
   simulate->add_flag("--quiet", quiet, "no progress on stderr");
 
+  std::string mesh;
+  bool json = false, no_self = false;
+  CLI::App* check = app.add_subcommand("check", "Read and validate a surface (STL, OBJ, PLY, OFF, glTF, VTK, VTP, PML)");
+  check->add_option("MESH", mesh, "the surface file")->required();
+  check->add_flag("--json", json, "print the report as JSON");
+  check->add_flag("--no-self-intersections", no_self, "skip the self-intersection test (the slowest)");
+
+  std::string in, out;
+  std::vector<std::string> repairs;
+  std::vector<double> superior;
+  CLI::App* convert = app.add_subcommand("convert", "Convert a surface between formats, optionally repaired; PML/LML to canonical form");
+  convert->add_option("IN", in, "input file")->required();
+  convert->add_option("OUT", out, "output file (.vtp .stl .ply .obj .vtk .pml)")->required();
+  convert->add_option("--repair", repairs,
+                      "weld[=TOL_MM], drop-degenerate, orient, keep-largest[=N], fill-holes[=MAX_EDGES], scale=FACTOR, thoracic-face");
+  convert->add_option("--superior", superior, "superior axis for thoracic-face (default 0 0 1)")->expected(3);
+  convert->add_flag("--quiet", quiet, "no report on stderr");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -81,6 +157,8 @@ int main(int argc, char** argv) {
   }
   try {
     if (*simulate) return run_simulate(scene, loads, out_dir, no_frames, quiet);
+    if (*check) return run_check(mesh, json, no_self);
+    if (*convert) return run_convert(in, out, repairs, superior, quiet);
   } catch (const io::InputError& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 2;

@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "io/vtk.hpp"
+#include "pipeline/files.hpp"
 #include "sim/volume.hpp"
 
 namespace phrenic::pipeline {
@@ -111,12 +112,6 @@ json parameters_json(const LoadedScene& scene, const sim::Model& m) {
           {"refine", scene.refine}};
 }
 
-void write_text(const fs::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary);
-  out << text;
-  if (!out) throw std::runtime_error("cannot write " + path.string());
-}
-
 }  // namespace
 
 SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const SimulateOptions& opt) {
@@ -155,10 +150,15 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
       max_rel_error[v] = std::max(max_rel_error[v], std::abs(now - target) / target);
     }
   };
+  // Monitors, frames and the end-inspiration sample, at the steps that ask for them.
   auto record = [&](long k) {
-    const sim::Sample s = sim::sample(m, state, baseline);
-    if (k == ei_step) result.end_inspiration = s;
-    if (csv.is_open() && (k % m.output.monitor_every == 0 || k == steps)) csv << csv_row(s) << '\n';
+    const bool row = csv.is_open() && (k % m.output.monitor_every == 0 || k == steps);
+    if (row || k == ei_step || k == steps) {
+      const sim::Sample s = sim::sample(m, state, baseline);
+      if (row) csv << csv_row(s) << '\n';
+      if (k == ei_step) result.end_inspiration = s;
+      if (k == steps) result.final = s;
+    }
     if (opt.frames && m.output.frame_every > 0 && (k % m.output.frame_every == 0 || k == steps)) {
       char name[32];
       std::snprintf(name, sizeof name, "frame_%06ld.vtp", k);
@@ -166,7 +166,6 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
       frames.push_back({state.t, name});
     }
     if (k == ei_step) write_frame("end_inspiration.vtp");
-    return s;
   };
 
   record(0);
@@ -180,13 +179,13 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
     ++k;
     if (!result.status.ok()) break;
     track_volumes();
-    result.final = record(k);
+    record(k);
     if (opt.progress && state.t >= next_progress) {
       std::cerr << "simulate: t = " << state.t << " s of " << m.integrator.duration << " s\n";
       next_progress += 1;
     }
   }
-  if (steps == 0) result.final = sim::sample(m, state, baseline);
+  if (!result.status.ok()) result.final = sim::sample(m, state, baseline);
   result.wall_s = wall;
   result.steps = k;
 
@@ -224,11 +223,11 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
     const fs::path out(opt.out_dir);
     if (stable) {
       if (opt.frames && !frames.empty()) io::write_pvd((partial / "frames.pvd").string(), frames);
-      write_text(partial / "summary.json", sum.dump(2) + "\n");
+      write_file_atomically((partial / "summary.json").string(), sum.dump(2) + "\n");
       for (const auto& entry : fs::directory_iterator(partial))
         fs::rename(entry.path(), out / entry.path().filename());
     } else {
-      write_text(partial / "summary.json", sum.dump(2) + "\n");
+      write_file_atomically((partial / "summary.json").string(), sum.dump(2) + "\n");
       fs::rename(partial / "summary.json", out / "summary.json");
     }
     fs::remove_all(partial);

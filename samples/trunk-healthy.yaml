@@ -13,8 +13,8 @@ materials:
   sternum: {kind: rigid}
   "rib_*": {kind: rigid}
   cartillage: {kind: elastic, k_elasticity: 1000000}
-  diaphragme: {kind: muscular, k_elasticity: 1000000}
-  abdomen: {kind: elastic, k_elasticity: 100000}
+  diaphragme: {kind: muscular, k_elasticity: 2800000}
+  abdomen: {kind: elastic, k_elasticity: 400000}
 
 stiffness:
   # the central tendon (the five central particles, between the domes) is twice as stiff
@@ -23,21 +23,22 @@ stiffness:
     factor: 2
 
 fibres:
-  k_muscle: 5000
+  k_muscle: 20500
   # vertical fibres of the zone of apposition: from the costal insertion (the diaphragm's rim)
   # up along the lateral wall
   generate:
     component: diaphragme
     axis: [0, 1, 0]
-    max_angle_deg: 30
+    max_angle_deg: 14
     insertion: {components: diaphragme, boundary_only: true}
 
 volumes:
   # the abdomen and the diaphragm enclose the abdominal contents: incompressible
   abdomen: {components: [diaphragme, abdomen], constrained: true}
   # the thoracic cavity: above the diaphragm, inside walls raised from its rim, below the plane
-  # through the top of the sternum (monitored)
-  thorax: {components: [diaphragme], cap_plane: 239}
+  # through the top of the sternum (monitored); the pleural pressure falls with inspiration
+  # (the rib-cage muscles), 45 Pa below rest at full activation
+  thorax: {components: [diaphragme], cap_plane: 239, pressure: -45}
 
 boundaries:
   # the diaphragm inserts on the rib cage and the sternum
@@ -50,7 +51,7 @@ activation: {profile: paper}
 integrator:
   time_step: 0.001
   duration: 4.5
-  damping: 30
+  damping: 20
 
 measures:
   diaphragm: diaphragme

@@ -56,9 +56,8 @@ TEST(Samples, HealthyTrunkBreathesIn) {
   EXPECT_LT(std::abs(r.final.measures.delta_V_ml), 0.05 * m.delta_V_ml);
 }
 
-// The paper: paralysis halves ΔV and the paralysed hemidiaphragm moves up. phrenic reproduces
-// the first; its paralysed dome still descends, much less than the active one (see README).
-TEST(Samples, ParalysisHalvesTheVolumeChange) {
+// The paper: paralysis halves ΔV and the paralysed hemidiaphragm moves up during inspiration.
+TEST(Samples, ParalysedHemidiaphragmMovesUp) {
   const auto healthy = run_sample("trunk-healthy.yaml");
   const auto paralysed = run_sample("trunk-hemiparalysis.yaml");
   ASSERT_TRUE(paralysed.status.ok()) << paralysed.status.message;
@@ -68,7 +67,7 @@ TEST(Samples, ParalysisHalvesTheVolumeChange) {
   EXPECT_LT(p.delta_V_ml, 0.6 * h.delta_V_ml);   // the paper: about halved
   EXPECT_GT(p.delta_V_ml, 0.3 * h.delta_V_ml);
   EXPECT_GT(p.delta_H_right_mm, 0.8 * h.delta_H_right_mm);   // the active dome descends as before
-  EXPECT_LT(p.delta_H_left_mm, 0.3 * p.delta_H_right_mm);    // the paralysed one much less
+  EXPECT_LT(p.delta_H_left_mm, 0);                           // the paralysed dome rises
 }
 
 TEST(Samples, RunsAreDeterministic) {
