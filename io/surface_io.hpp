@@ -1,9 +1,11 @@
 // Reading and writing surfaces in every supported format, into the one Surface type.
 //
-// Read: STL (ASCII and binary), OBJ, PLY, OFF, glTF/GLB through assimp; VTK legacy PolyData
-// (.vtk, ASCII) and VTP (.vtp) by phrenic's own readers; PML (.pml: the TRIANGLE cells of every
-// structural component, one region per component). Write: VTP, STL (binary), PLY (binary, double
-// coordinates), OBJ, VTK legacy and PML, chosen by the extension.
+// Read: STL (ASCII and binary) and glTF/GLB through assimp; OBJ, PLY (ASCII and binary), OFF,
+// VTK legacy PolyData (.vtk, ASCII), VTP and PML (the TRIANGLE cells of every structural
+// component, one region per component) by phrenic's own readers, because Debian's assimp keeps
+// coordinates in float32 and gives OBJ one vertex per face corner, which would hide the
+// duplicate vertices the validator must report. Write: VTP, STL (binary, float32), PLY (binary,
+// double coordinates), OBJ, VTK legacy and PML, chosen by the extension.
 //
 // Reading reports what it had to interpret (an STL's per-facet vertices welded where they are
 // bit-identical, polygons split into triangles, points and lines without faces) in `notes`, and

@@ -633,6 +633,7 @@ TEST_P(RestStability, TinyPerturbationDoesNotDrift) {
   SceneSpec spec = trunk_spec();
   spec.reactions = GetParam();
   spec.activation.table = Table{{{0, 0}, {1, 0}}};
+  for (auto& v : spec.volumes) v.pressure = 0;   // nothing drives the model: compile lets it run
   const Model model = compile(spec);
   State state = initial_state(model);
   const double nudge = 1e-6;   // mm
