@@ -139,3 +139,82 @@ TEST(Cli, SimulatesAPmlModelDirectly) {
   // no loads, no fibres activated... the model stays at rest
   EXPECT_LT(summary["max_displacement_mm"].get<double>(), 1e-6);
 }
+
+// phrenic check / convert: every bad mesh gets a clear answer, bad files exit 2 and write nothing.
+TEST(Cli, CheckAnswersEveryBadMesh) {
+  const fs::path out = fresh_dir("phrenic-cli-check");
+  int loaded = 0, refused = 0;
+  for (const auto& e : fs::directory_iterator(PHRENIC_TEST_DATA "/bad-meshes")) {
+    if (e.path().extension() == ".md") continue;
+    const std::string log = (out / (e.path().filename().string() + ".log")).string();
+    const int status = run_phrenic("check --json " + e.path().string(), log);
+    const std::string text = read_text(log);
+    if (status == 0) {
+      const auto j = nlohmann::json::parse(text);
+      EXPECT_GT(j["faces"].get<int>(), 0) << e.path();
+      for (const char* key : {"vertices", "faces", "closed", "manifold", "components", "boundary_edges", "bbox_mm", "problems"})
+        EXPECT_TRUE(j.contains(key)) << key << " in " << e.path();
+      ++loaded;
+    } else {
+      EXPECT_EQ(status, 2) << e.path() << ": " << text;
+      EXPECT_EQ(text.rfind("error: " + e.path().string(), 0), 0u) << text;
+      EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1) << "one line: " << text;
+      ++refused;
+    }
+  }
+  EXPECT_EQ(loaded, 11);
+  EXPECT_EQ(refused, 13);
+}
+
+TEST(Cli, CheckReportsTheRealDefects) {
+  const fs::path out = fresh_dir("phrenic-cli-check2");
+  ASSERT_EQ(run_phrenic("check --json " PHRENIC_TEST_DATA "/bad-meshes/joined_tetrahedra.obj", (out / "j.log").string()), 0);
+  const auto j = nlohmann::json::parse(read_text((out / "j.log").string()));
+  EXPECT_FALSE(j["manifold"].get<bool>());
+  EXPECT_GT(j["nonmanifold_edges"].get<int>(), 0);
+  ASSERT_EQ(run_phrenic("check --json " PHRENIC_TEST_DATA "/bodyparts3d/liver_FMA7197.obj", (out / "l.log").string()), 0);
+  const auto liver = nlohmann::json::parse(read_text((out / "l.log").string()));
+  EXPECT_TRUE(liver["closed"].get<bool>());
+  EXPECT_NEAR(liver["volume_mm3"].get<double>() / 1000, 1568.1, 0.1);
+}
+
+TEST(Cli, BadFilesExitTwoAndWriteNothing) {
+  const fs::path out = fresh_dir("phrenic-cli-badfiles");
+  std::ofstream(out / "empty.stl").close();
+  std::ofstream(out / "garbage.ply") << "this is not a mesh\n\x01\x02";
+  {
+    std::ofstream stl(out / "truncated.stl", std::ios::binary);
+    std::string header(80, ' ');
+    stl << header;
+    const uint32_t facets = 1000;
+    stl.write(reinterpret_cast<const char*>(&facets), 4);
+    stl << std::string(50 * 3, '\0');
+  }
+  fs::create_directories(out / "a-directory.obj");
+  for (const std::string name : {"empty.stl", "garbage.ply", "truncated.stl", "a-directory.obj", "missing.off"}) {
+    const fs::path target = out / (name + ".vtp");
+    const std::string log = (out / (name + ".log")).string();
+    EXPECT_EQ(run_phrenic("convert " + (out / name).string() + " " + target.string(), log), 2) << read_text(log);
+    const std::string text = read_text(log);
+    EXPECT_NE(text.find((out / name).string()), std::string::npos) << text;
+    EXPECT_FALSE(fs::exists(target)) << target;
+    EXPECT_EQ(run_phrenic("check " + (out / name).string(), log), 2) << read_text(log);
+  }
+}
+
+TEST(Cli, ConvertRepairsAndRoundTripsCanonicalPml) {
+  const fs::path out = fresh_dir("phrenic-cli-convert");
+  const fs::path vtp = out / "diaphragm.vtp";
+  ASSERT_EQ(run_phrenic("convert " PHRENIC_TEST_DATA "/bodyparts3d/diaphragm_FMA13295.obj " + vtp.string() +
+                            " --repair weld,drop-degenerate,orient",
+                        (out / "c.log").string()), 0) << read_text((out / "c.log").string());
+  ASSERT_EQ(run_phrenic("check --json " + vtp.string(), (out / "k.log").string()), 0);
+  const auto j = nlohmann::json::parse(read_text((out / "k.log").string()));
+  EXPECT_EQ(j["duplicate_vertices"].get<int>(), 0);
+  EXPECT_EQ(j["degenerate_faces"].get<int>(), 0);
+  EXPECT_EQ(run_phrenic("convert x.obj y.vtp --repair polish", (out / "bad.log").string()), 2);
+  // PML to PML: CamiTK's canonical form, byte for byte
+  const fs::path pml = out / "trunk.pml";
+  ASSERT_EQ(run_phrenic("convert " PHRENIC_TEST_DATA "/camitk/human-trunk.pml " + pml.string(), (out / "p.log").string()), 0);
+  EXPECT_EQ(read_text(pml.string()), read_text(PHRENIC_TEST_DATA "/camitk/human-trunk.pml"));
+}
