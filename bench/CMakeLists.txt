@@ -3,4 +3,4 @@ target_link_libraries(bench_simulate PRIVATE phrenic_pipeline)
 target_compile_definitions(bench_simulate PRIVATE PHRENIC_SAMPLES="${PROJECT_SOURCE_DIR}/samples")
 
 add_executable(bench_mesh bench_mesh.cpp)
-target_link_libraries(bench_mesh PRIVATE phrenic_mesh)
+target_link_libraries(bench_mesh PRIVATE phrenic_io)

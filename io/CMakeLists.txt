@@ -5,14 +5,9 @@ add_library(phrenic_io
   xml_util.cpp
   surface_io.cpp
   assimp_reader.cpp
-)
-target_include_directories(phrenic_io PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(phrenic_io PUBLIC Eigen3::Eigen PRIVATE pugixml assimp::assimp)
-
-# CGAL is header-heavy: it lives in these translation units only, behind io/validate.hpp.
-add_library(phrenic_mesh
+  # CGAL is header-heavy: it lives in these two translation units only, behind io/validate.hpp.
   validate_cgal.cpp
   repair_cgal.cpp
 )
-target_include_directories(phrenic_mesh PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(phrenic_mesh PUBLIC phrenic_io PRIVATE CGAL::CGAL)
+target_include_directories(phrenic_io PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(phrenic_io PUBLIC Eigen3::Eigen PRIVATE pugixml assimp::assimp CGAL::CGAL)

@@ -1517,7 +1517,8 @@ class VtkReader {
 // ---------------------------------------------------------------------------------------------
 // STL (assimp, then welding)
 
-void check_stl(const std::string& path, const std::string& bytes) {
+// Checks that the bytes are a binary or an ASCII STL; returns true for binary.
+bool check_stl(const std::string& path, const std::string& bytes) {
   const std::size_t size = bytes.size();
   if (size >= 84) {
     std::uint32_t facets = 0;
@@ -1531,11 +1532,11 @@ void check_stl(const std::string& path, const std::string& bytes) {
       if (facets == 0) {
         fail(path, "no triangles (0 vertices, 0 lines: a point cloud/polyline, not a surface)");
       }
-      return;  // binary
+      return true;  // binary
     }
     const std::size_t start = bytes.find_first_not_of(" \t\r\n");
     const bool solid = start != std::string::npos && bytes.compare(start, 5, "solid") == 0;
-    if (solid && bytes.find('\0') == std::string::npos) return;  // ASCII
+    if (solid && bytes.find('\0') == std::string::npos) return false;  // ASCII
     fail(path, "not a valid STL file: as binary STL, its header declares " +
                    std::to_string(facets) + " facets, which take 84 + 50 x " +
                    std::to_string(facets) + " = " + std::to_string(expected) +
@@ -1550,6 +1551,34 @@ void check_stl(const std::string& path, const std::string& bytes) {
                    " bytes, too short for a binary STL (an 80-byte header and a facet count "
                    "come first) and not ASCII STL (which begins with 'solid')");
   }
+  return false;
+}
+
+// The corners of a binary STL's facets, in file order (3 per facet), as doubles. assimp reads
+// the same, but a direct pass over the bytes already in memory is several times faster.
+Surface binary_stl_corners(const std::string& path, const std::string& bytes) {
+  std::uint32_t facets = 0;
+  std::memcpy(&facets, bytes.data() + 80, 4);
+  Surface raw;
+  raw.vertices.reserve(3 * std::size_t(facets));
+  raw.triangles.reserve(facets);
+  for (std::uint32_t f = 0; f < facets; ++f) {
+    const char* corner = bytes.data() + 84 + 50 * std::size_t(f) + 12;   // after the normal
+    for (int c = 0; c < 3; ++c) {
+      float xyz[3];
+      std::memcpy(xyz, corner + 12 * c, 12);
+      const Eigen::Vector3d v(xyz[0], xyz[1], xyz[2]);
+      if (!v.allFinite())
+        fail(path, "facet " + std::to_string(f) + " vertex " + std::to_string(c) + " has a non-finite coordinate");
+      raw.vertices.push_back(v);
+    }
+    const int first = int(3 * f);
+    raw.triangles.push_back({first, first + 1, first + 2});
+  }
+  // one region, named as assimp names an STL's single mesh
+  raw.region_names = {"mesh 0"};
+  raw.triangle_region.assign(raw.triangles.size(), 0);
+  return raw;
 }
 
 struct BitsHash {
@@ -1565,8 +1594,10 @@ struct BitsHash {
 };
 
 ReadResult read_stl(const std::string& path, const std::string& bytes) {
-  check_stl(path, bytes);
-  detail::AssimpRead read = detail::read_with_assimp(path, "stl");
+  const bool binary = check_stl(path, bytes) && host_little_endian();
+  detail::AssimpRead read;
+  if (binary) read.surface = binary_stl_corners(path, bytes);
+  else read = detail::read_with_assimp(path, "stl");
   ReadResult result;
   result.format = "stl";
   result.notes = std::move(read.notes);

@@ -1,6 +1,7 @@
 // Reading and writing surfaces in every supported format, into the one Surface type.
 //
-// Read: STL (ASCII and binary) and glTF/GLB through assimp; OBJ, PLY (ASCII and binary), OFF,
+// Read: ASCII STL and glTF/GLB through assimp; binary STL (a direct pass over its bytes, several
+// times faster than assimp on a million facets), OBJ, PLY (ASCII and binary), OFF,
 // VTK legacy PolyData (.vtk, ASCII), VTP and PML (the TRIANGLE cells of every structural
 // component, one region per component) by phrenic's own readers, because Debian's assimp keeps
 // coordinates in float32 and gives OBJ one vertex per face corner, which would hide the

@@ -6,7 +6,7 @@ add_library(phrenic_pipeline
   simulate.cpp
 )
 target_include_directories(phrenic_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(phrenic_pipeline PUBLIC phrenic_io phrenic_mesh phrenic_sim nlohmann_json::nlohmann_json
+target_link_libraries(phrenic_pipeline PUBLIC phrenic_io phrenic_sim nlohmann_json::nlohmann_json
                       PRIVATE yaml-cpp)
 
 add_executable(phrenic main.cpp)
