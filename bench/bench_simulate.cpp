@@ -54,9 +54,10 @@ Run simulate(const sim::Model& m, double until) {
   const sim::MeasureBaseline base = sim::measure_baseline(m);
   const long steps = std::lround(until / m.integrator.time_step);
   const auto t0 = std::chrono::steady_clock::now();
-  for (long k = 0; k < steps && r.ok; ++k) r.ok = sim::step(m, s).ok();
+  long k = 0;
+  for (; k < steps && r.ok; ++k) r.ok = sim::step(m, s).ok();
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  r.steps = steps;
+  r.steps = k;   // the steps actually taken, if the run stopped early
   r.delta_V_ml = sim::sample(m, s, base).measures.delta_V_ml;
   r.end_inspiration = s.x;
   return r;

@@ -117,6 +117,28 @@ std::vector<char> cgal_orient(std::vector<Point>& points, std::vector<Poly>& pol
   return reversed;
 }
 
+// The surface as a CGAL polygon soup: every vertex (a non-finite one at the origin, so that the
+// indices stay the surface's) and the usable faces, with the surface face of each polygon.
+struct Soup {
+  std::vector<Point> points;
+  std::vector<Poly> polys;
+  std::vector<int> face_of;  // per polygon, its index in s.triangles
+};
+
+Soup polygon_soup(const Surface& s) {
+  const int nv = int(s.vertices.size()), nf = int(s.triangles.size());
+  Soup soup;
+  soup.points.reserve(nv);
+  for (const auto& p : s.vertices) soup.points.push_back(finite(p) ? P(p) : Point(0, 0, 0));
+  for (int f = 0; f < nf; ++f)
+    if (usable(s.triangles[f], nv)) {
+      const Tri& t = s.triangles[f];
+      soup.polys.push_back({std::size_t(t[0]), std::size_t(t[1]), std::size_t(t[2])});
+      soup.face_of.push_back(f);
+    }
+  return soup;
+}
+
 // Face orientations that make the surface consistent, and closed components outward.
 struct Orientation {
   std::vector<char> flip;  // per face
@@ -129,20 +151,10 @@ Orientation orient_faces(const Surface& s) {
   const int nv = int(s.vertices.size()), nf = int(s.triangles.size());
   Orientation out;
   out.flip.assign(nf, 0);
-  std::vector<Point> points;
-  points.reserve(nv);
-  for (const auto& p : s.vertices) points.push_back(finite(p) ? P(p) : Point(0, 0, 0));
-  std::vector<Poly> polys;
-  std::vector<int> face_of;
-  for (int f = 0; f < nf; ++f)
-    if (usable(s.triangles[f], nv)) {
-      const Tri& t = s.triangles[f];
-      polys.push_back({std::size_t(t[0]), std::size_t(t[1]), std::size_t(t[2])});
-      face_of.push_back(f);
-    }
+  Soup soup = polygon_soup(s);
   std::vector<std::size_t> origin;
-  const std::vector<char> reversed = cgal_orient(points, polys, origin);
-  for (std::size_t i = 0; i < polys.size(); ++i) out.flip[face_of[i]] = reversed[i];
+  const std::vector<char> reversed = cgal_orient(soup.points, soup.polys, origin);
+  for (std::size_t i = 0; i < soup.polys.size(); ++i) out.flip[soup.face_of[i]] = reversed[i];
 
   // The soup with CGAL's choice applied, then outward / majority per component.
   std::vector<Tri> tris = s.triangles;
@@ -396,25 +408,15 @@ int keep_largest_components(Surface& s, int n, int* components, int* kept_faces)
 
 std::string fill_holes(Surface& s, int max_edges) {
   const int nv = int(s.vertices.size()), nf = int(s.triangles.size());
-  std::vector<Point> points;
-  points.reserve(nv);
-  for (const auto& p : s.vertices) points.push_back(finite(p) ? P(p) : Point(0, 0, 0));
-  std::vector<Poly> polys;
-  std::vector<int> face_of;
-  for (int f = 0; f < nf; ++f)
-    if (usable(s.triangles[f], nv)) {
-      const Tri& t = s.triangles[f];
-      polys.push_back({std::size_t(t[0]), std::size_t(t[1]), std::size_t(t[2])});
-      face_of.push_back(f);
-    }
-  std::vector<char> reversed(polys.size(), 0);
+  Soup soup = polygon_soup(s);
+  std::vector<char> reversed(soup.polys.size(), 0);
   std::vector<std::size_t> origin;
-  const std::size_t n0 = points.size();
+  const std::size_t n0 = soup.points.size();
   bool through_orient = false;
-  if (!PMP::is_polygon_soup_a_polygon_mesh(polys)) {
-    reversed = cgal_orient(points, polys, origin);
+  if (!PMP::is_polygon_soup_a_polygon_mesh(soup.polys)) {
+    reversed = cgal_orient(soup.points, soup.polys, origin);
     through_orient = true;
-    if (!PMP::is_polygon_soup_a_polygon_mesh(polys))
+    if (!PMP::is_polygon_soup_a_polygon_mesh(soup.polys))
       return "fill holes: not done, the surface is not a polygon mesh even after orienting it and "
              "splitting its non-manifold vertices";
   }
@@ -423,7 +425,7 @@ std::string fill_holes(Surface& s, int max_edges) {
     return int(id);
   };
   Mesh m;
-  PMP::polygon_soup_to_polygon_mesh(points, polys, m);
+  PMP::polygon_soup_to_polygon_mesh(soup.points, soup.polys, m);
   std::vector<Mesh::Halfedge_index> cycles;
   PMP::extract_boundary_cycles(m, std::back_inserter(cycles));
   const bool regions = s.triangle_region.size() == s.triangles.size();
@@ -465,7 +467,7 @@ std::string fill_holes(Surface& s, int max_edges) {
     }
     if (!real) continue;
     const std::size_t neighbour_poly = std::size_t(m.face(m.opposite(h)));
-    if (len == comp_vertices[comp[face_of[neighbour_poly]]]) {
+    if (len == comp_vertices[comp[soup.face_of[neighbour_poly]]]) {
       ++whole_rims;
       continue;
     }
@@ -479,7 +481,7 @@ std::string fill_holes(Surface& s, int max_edges) {
       continue;
     }
     const bool flip = neighbour_poly < reversed.size() && reversed[neighbour_poly];
-    const int region = regions ? s.triangle_region[face_of[neighbour_poly]] : 0;
+    const int region = regions ? s.triangle_region[soup.face_of[neighbour_poly]] : 0;
     std::vector<Mesh::Face_index> patch;
     PMP::triangulate_hole(m, h, std::back_inserter(patch));
     if (patch.empty()) {

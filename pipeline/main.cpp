@@ -104,7 +104,11 @@ int run_convert(const std::string& in, const std::string& out, const std::vector
   }
   io::ReadResult read = io::read_surface(in);
   io::RepairOptions options = pipeline::parse_repairs(repairs);
-  if (superior.size() == 3) options.superior = {superior[0], superior[1], superior[2]};
+  if (superior.size() == 3) {
+    if (!(std::abs(superior[0]) + std::abs(superior[1]) + std::abs(superior[2]) > 0))
+      throw io::InputError("--superior: the axis must not be zero");
+    options.superior = {superior[0], superior[1], superior[2]};
+  }
   const std::vector<std::string> done = io::repair(read.surface, options);
   io::write_surface(out, read.surface);
   if (!quiet) {

@@ -126,6 +126,26 @@ double unit_factor(const std::string& type, const std::string& unit, const std::
   return it->second;
 }
 
+// A load's events as a table with CamiTK's semantics: 0 before the first event (a jump at its
+// date), linear between events, held after the last; events sharing a date make a jump there.
+std::vector<std::array<double, 2>> lml_table(const io::LmlLoad& load, double factor, const std::string& where) {
+  std::vector<std::array<double, 2>> points;
+  const auto& ev = load.events;
+  for (size_t i = 0; i < ev.size();) {
+    const double date = ev[i].date;
+    size_t last = i;
+    while (last + 1 < ev.size() && ev[last + 1].date == date) ++last;
+    if (!points.empty() && !(date > points.back()[0]))
+      throw io::InputError(where + ": valueEvent dates must not decrease (" + std::to_string(date) + ")");
+    const double just_before = std::nextafter(date, -sim::kInf);
+    const double left = points.empty() ? 0.0 : ev[i].value * factor;   // the value reached from the left
+    if (points.empty() || last > i) points.push_back({just_before, left});
+    points.push_back({date, ev[last].value * factor});
+    i = last + 1;
+  }
+  return points;
+}
+
 }  // namespace
 
 std::vector<sim::BoundarySpec> boundaries_from_lml(const io::LmlLoads& loads,
@@ -159,18 +179,7 @@ std::vector<sim::BoundarySpec> boundaries_from_lml(const io::LmlLoads& loads,
     b.direction = d;
     // LML: 0 before the first event (a jump at its date), linear between, held after the last;
     // two events at one date make a jump too.
-    auto& points = b.value.points;
-    points.clear();
-    for (const auto& e : load.events) {
-      if (points.empty() && e.date > 0) {
-        points.push_back({std::nextafter(e.date, -sim::kInf), 0.0});   // 0 before the first event
-      } else if (!points.empty() && e.date < points.back()[0]) {
-        throw io::InputError(where + ": valueEvent dates must not decrease (" + std::to_string(e.date) + ")");
-      } else if (!points.empty() && e.date == points.back()[0]) {
-        points.back()[0] = std::nextafter(e.date, -sim::kInf);          // a jump
-      }
-      points.push_back({e.date, e.value * factor});
-    }
+    b.value.points = lml_table(load, factor, where);
     if (b.value.points.empty()) b.value.points.push_back({0.0, 0.0});
     for (const auto& target : io::parse_applied_to(load.applied_to)) {
       if (!target.name.empty()) {

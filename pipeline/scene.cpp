@@ -39,13 +39,33 @@ class Reader {
   // The node must be a map whose keys are all in `allowed`.
   void keys(const YAML::Node& map, const std::string& path, const std::set<std::string>& allowed) const {
     if (!map.IsMap()) fail(map, path, "expected a map of keys");
+    std::set<std::string> seen;
     for (auto it = map.begin(); it != map.end(); ++it) {
-      const std::string key = it->first.as<std::string>();
+      const std::string key = name_of(it->first, path);
+      if (!seen.insert(key).second) fail(it->first, join(path, key), "given twice");
       if (allowed.count(key)) continue;
       std::string list;
       for (const auto& k : allowed) list += (list.empty() ? "" : ", ") + k;
       fail(it->first, join(path, key), "unknown key (expected one of: " + list + ")");
     }
+  }
+
+  // A map key as text (YAML allows others, which no scene key is).
+  std::string name_of(const YAML::Node& key, const std::string& path) const {
+    if (!key.IsScalar()) fail(key, path, "a key must be a name");
+    return key.Scalar();
+  }
+  // Keys of a map whose keys are names chosen by the user (materials, volumes, ...): each once.
+  void unique_names(const YAML::Node& map, const std::string& path) const {
+    std::set<std::string> seen;
+    for (auto it = map.begin(); it != map.end(); ++it)
+      if (!seen.insert(name_of(it->first, path)).second) fail(it->first, join(path, it->first.Scalar()), "given twice");
+  }
+  // A particle id: a whole number.
+  int id(const YAML::Node& node, const std::string& key) const {
+    const double v = number(node, key, -1e9, 1e9);
+    if (v != std::floor(v)) fail(node, key, "a particle id is a whole number, not " + node.Scalar());
+    return int(v);
   }
 
   double number(const YAML::Node& node, const std::string& key, double lo, double hi) const {
@@ -183,12 +203,14 @@ struct Context {
         // LML style: "1-10,19"
         for (const auto& t : io::parse_applied_to(ids.Scalar())) {
           if (!t.name.empty()) in.fail(ids, key + ".ids", "'" + t.name + "' is not an index or range");
+          if (t.last < t.first) in.fail(ids, key + ".ids", "the range " + std::to_string(t.first) + "-" + std::to_string(t.last) + " is reversed");
           for (int id = t.first; id <= t.last; ++id) s.ids.push_back(id);
         }
       } else {
         if (!ids.IsSequence()) in.fail(ids, key + ".ids", "expected a list of particle ids or a range string");
-        for (size_t i = 0; i < ids.size(); ++i) s.ids.push_back(int(in.number(ids[i], key + ".ids", -1e9, 1e9)));
+        for (size_t i = 0; i < ids.size(); ++i) s.ids.push_back(in.id(ids[i], key + ".ids"));
       }
+      if (s.ids.empty()) in.fail(ids, key + ".ids", "selects no particle");
       std::set<int> known(geometry.ids.begin(), geometry.ids.end());
       for (int id : s.ids)
         if (!known.count(id)) in.fail(ids, key + ".ids", "no particle has id " + std::to_string(id));
@@ -213,6 +235,7 @@ sim::Kind parse_kind(const Reader& in, const YAML::Node& node, const std::string
 void parse_materials(const Context& cx, const YAML::Node& node, sim::SceneSpec& s) {
   const Reader& in = cx.in;
   if (!node.IsMap()) in.fail(node, "materials", "expected a map: component name (or pattern with *) → material");
+  in.unique_names(node, "materials");
   for (auto it = node.begin(); it != node.end(); ++it) {
     const std::string pattern = it->first.as<std::string>();
     const std::string key = "materials." + pattern;
@@ -235,6 +258,7 @@ void parse_materials(const Context& cx, const YAML::Node& node, sim::SceneSpec& 
 
 void parse_stiffness(const Context& cx, const YAML::Node& node, sim::SceneSpec& s) {
   if (!node.IsMap()) cx.in.fail(node, "stiffness", "expected a map: region name → {where, factor}");
+  cx.in.unique_names(node, "stiffness");
   for (auto it = node.begin(); it != node.end(); ++it) {
     const std::string key = "stiffness." + it->first.as<std::string>();
     cx.in.keys(it->second, key, {"where", "factor"});
@@ -257,7 +281,7 @@ void parse_fibres(const Context& cx, const YAML::Node& node, sim::SceneSpec& s) 
     for (size_t i = 0; i < pairs.size(); ++i) {
       const std::string key = "fibres.pairs[" + std::to_string(i) + "]";
       if (!pairs[i].IsSequence() || pairs[i].size() != 2) in.fail(pairs[i], key, "expected [moving id, target id]");
-      f.pairs.push_back({int(in.number(pairs[i][0], key, -1e9, 1e9)), int(in.number(pairs[i][1], key, -1e9, 1e9))});
+      f.pairs.push_back({in.id(pairs[i][0], key), in.id(pairs[i][1], key)});
     }
   }
   if (const YAML::Node g = node["generate"]) {
@@ -290,6 +314,7 @@ void parse_fibres(const Context& cx, const YAML::Node& node, sim::SceneSpec& s) 
 void parse_volumes(const Context& cx, const YAML::Node& node, sim::SceneSpec& s) {
   const Reader& in = cx.in;
   if (!node.IsMap()) in.fail(node, "volumes", "expected a map: volume name → {components, cap_apex, constrained}");
+  in.unique_names(node, "volumes");
   for (auto it = node.begin(); it != node.end(); ++it) {
     const std::string key = "volumes." + it->first.as<std::string>();
     const YAML::Node v = it->second;
@@ -300,8 +325,8 @@ void parse_volumes(const Context& cx, const YAML::Node& node, sim::SceneSpec& s)
     for (const auto& pattern : in.texts(v["components"], key + ".components"))
       for (const auto& name : cx.components_matching(v["components"], key + ".components", pattern))
         vs.components.push_back(name);
-    if (v["cap_apex"]) vs.cap_apex = int(in.number(v["cap_apex"], key + ".cap_apex", -1e9, 1e9));
-    if (v["cap_plane"]) vs.cap_plane = int(in.number(v["cap_plane"], key + ".cap_plane", -1e9, 1e9));
+    if (v["cap_apex"]) vs.cap_apex = in.id(v["cap_apex"], key + ".cap_apex");
+    if (v["cap_plane"]) vs.cap_plane = in.id(v["cap_plane"], key + ".cap_plane");
     vs.constrained = in.boolean(v, key, "constrained", false);
     vs.elastance = in.number(v, key, "elastance", 0, 0, 1e6);
     vs.pressure = in.number(v, key, "pressure", 0, -1e7, 1e7);
@@ -313,6 +338,7 @@ void parse_volumes(const Context& cx, const YAML::Node& node, sim::SceneSpec& s)
 void parse_boundaries(const Context& cx, const YAML::Node& node, sim::SceneSpec& s) {
   const Reader& in = cx.in;
   if (!node.IsMap()) in.fail(node, "boundaries", "expected a map: name → boundary condition");
+  in.unique_names(node, "boundaries");
   for (auto it = node.begin(); it != node.end(); ++it) {
     const std::string key = "boundaries." + it->first.as<std::string>();
     const YAML::Node b = it->second;
@@ -336,7 +362,7 @@ void parse_boundaries(const Context& cx, const YAML::Node& node, sim::SceneSpec&
       if (b["direction"]) bs.direction = in.vector3(b["direction"], key + ".direction");
       if (b["toward"]) {
         if (bs.type != sim::BoundarySpec::Type::Force) in.fail(b["toward"], key + ".toward", "only a force can point toward a particle");
-        bs.toward = int(in.number(b["toward"], key + ".toward", -1e9, 1e9));
+        bs.toward = in.id(b["toward"], key + ".toward");
       }
       if (!b["value"]) in.fail(b, key + ".value", "missing (a number or a [t, value] table)");
       bs.value = in.table(b["value"], key + ".value", -1e15, 1e15);
@@ -413,7 +439,7 @@ std::string resolve_path(const std::string& base_file, const std::string& relati
 }  // namespace
 
 double refine_geometry(sim::GeometrySpec& g, int levels) {
-  if (levels <= 0) return 1;
+  if (levels <= 0 || g.positions.empty()) return 1;
   const size_t n0 = g.positions.size();
   double total = 0;
   for (double m : g.masses) total += std::isfinite(m) ? m : 0;
@@ -447,7 +473,8 @@ double refine_geometry(sim::GeometrySpec& g, int levels) {
   return double(n0) / double(g.positions.size());
 }
 
-LoadedScene load_scene(const std::string& path) {
+// The scene file itself; load_scene() turns yaml-cpp's own errors into InputError.
+static LoadedScene load_scene_file(const std::string& path) {
   YAML::Node root;
   if (!fs::is_regular_file(path)) throw io::InputError(path + ": not a readable file");
   try {
@@ -519,6 +546,14 @@ LoadedScene load_scene(const std::string& path) {
     }
   }
   return out;
+}
+
+LoadedScene load_scene(const std::string& path) {
+  try {
+    return load_scene_file(path);
+  } catch (const YAML::Exception& e) {
+    throw io::InputError(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
 }
 
 LoadedScene load_pml_scene(const std::string& pml_path, const std::string& loads) {

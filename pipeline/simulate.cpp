@@ -112,6 +112,25 @@ json parameters_json(const LoadedScene& scene, const sim::Model& m) {
           {"refine", scene.refine}};
 }
 
+// A folder removed when the run leaves simulate(), by return or by exception.
+struct PartialFolder {
+  fs::path path;
+  ~PartialFolder() {
+    std::error_code ignored;
+    if (!path.empty()) fs::remove_all(path, ignored);
+  }
+};
+
+// What an earlier run wrote into the folder, so that no old frame sits beside new results.
+void remove_earlier_outputs(const fs::path& out) {
+  for (const auto& entry : fs::directory_iterator(out)) {
+    const std::string name = entry.path().filename().string();
+    const bool frame = name.rfind("frame_", 0) == 0 && entry.path().extension() == ".vtp";
+    if (frame || name == "end_inspiration.vtp" || name == "frames.pvd" || name == "monitors.csv" || name == "summary.json")
+      fs::remove(entry.path());
+  }
+}
+
 }  // namespace
 
 SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const SimulateOptions& opt) {
@@ -121,11 +140,13 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
   const long steps = std::lround(m.integrator.duration / m.integrator.time_step);
   const long ei_step = std::lround(m.activation.end_inspiration() / m.integrator.time_step);
 
-  // Files go to a hidden folder first and move into out_dir only when the run succeeds.
-  fs::path partial;
+  // Files go to a hidden folder first and move into out_dir only when the run succeeds; the
+  // folder goes away however the run ends.
+  PartialFolder folder;
+  const fs::path& partial = folder.path;
   if (!opt.out_dir.empty()) {
     fs::create_directories(opt.out_dir);
-    partial = fs::path(opt.out_dir) / (".partial-" + std::to_string(::getpid()));
+    folder.path = fs::path(opt.out_dir) / (".partial-" + std::to_string(::getpid()));
     fs::remove_all(partial);
     fs::create_directories(partial);
   }
@@ -220,7 +241,9 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
 
   if (!opt.out_dir.empty()) {
     csv.close();
+    if (!csv) throw std::runtime_error("cannot write " + (partial / "monitors.csv").string());
     const fs::path out(opt.out_dir);
+    remove_earlier_outputs(out);
     if (stable) {
       if (opt.frames && !frames.empty()) io::write_pvd((partial / "frames.pvd").string(), frames);
       write_file_atomically((partial / "summary.json").string(), sum.dump(2) + "\n");
@@ -230,7 +253,6 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
       write_file_atomically((partial / "summary.json").string(), sum.dump(2) + "\n");
       fs::rename(partial / "summary.json", out / "summary.json");
     }
-    fs::remove_all(partial);
   }
   return result;
 }

@@ -146,6 +146,9 @@ void check_parameters(const SceneSpec& s) {
   if (!(a.rise_s >= 0 && a.fast_fall_s >= 0 && a.slow_fall_s >= 0))
     fail("activation: durations must be >= 0");
   if (!(a.fast_fall_to >= 0 && a.fast_fall_to <= 1)) fail("activation.fast_fall_to: ", a.fast_fall_to, " is not in [0, 1]");
+  if (a.end_inspiration() > in.duration + 1e-12)
+    fail("integrator.duration: ", in.duration, " s ends before the end of inspiration (", a.end_inspiration(),
+         " s), where the measures are taken");
   if (s.output.frame_every < 0 || s.output.monitor_every < 1)
     fail("output: frame_every must be >= 0 and monitor_every >= 1");
 }
@@ -180,7 +183,9 @@ void assign_materials(const SceneSpec& s, const Index& index, Model& m) {
 
   for (const auto& region : s.stiffness) {
     if (!(region.factor >= 0) || !std::isfinite(region.factor)) fail("stiffness.", region.name, ".factor: ", region.factor, " is not >= 0");
-    for (int p : resolve(index, region.where, "stiffness." + region.name)) k[p] *= region.factor;
+    const auto chosen = resolve(index, region.where, "stiffness." + region.name);
+    if (chosen.empty()) fail("stiffness.", region.name, ": selects no particle");
+    for (int p : chosen) k[p] *= region.factor;
   }
 
   m.mass.resize(m.n);
@@ -270,6 +275,7 @@ void compile_fibres(const SceneSpec& s, const Index& index, Model& m) {
     if (!(gen.axis.norm() > 0)) fail("fibres.generate.axis: zero vector");
     if (!(gen.max_angle_deg >= 0 && gen.max_angle_deg <= 90)) fail("fibres.generate.max_angle_deg: ", gen.max_angle_deg, " is not in [0, 90]");
     const auto ins = resolve(index, gen.insertion, "fibres.generate.insertion");
+    if (ins.empty()) fail("fibres.generate.insertion: selects no particle");
     const std::set<int> insertion(ins.begin(), ins.end());
     std::set<int> excluded;
     if (gen.exclude) {
@@ -293,17 +299,18 @@ void compile_fibres(const SceneSpec& s, const Index& index, Model& m) {
   }
   if (ends.empty()) fail("fibres: the scene asks for fibres but none were found (check fibres.generate)");
   m.fibre_chains += int(fs.pairs.size());
+  if (m.fibre_chains == 0) fail("fibres.generate: no fibre starts at the insertion, so the apposition zone has no length");
   for (const auto& e : ends) {
     m.fibres.ends.push_back(e);
     m.fibres.k.push_back(fs.k_muscle);
     m.fibres.scale.push_back(1);
-    m.fibres.rest_length.push_back((m.rest[e[0]] - m.rest[e[1]]).norm());
   }
   for (size_t i = 0; i < fs.activation_scale.size(); ++i) {
     const auto& sc = fs.activation_scale[i];
     const std::string where = "fibres.activation_scale[" + std::to_string(i) + "]";
     if (!(sc.factor >= 0 && sc.factor <= 1)) fail(where, ".factor: ", sc.factor, " is not in [0, 1]");
     const auto sel = resolve(index, sc.where, where);
+    if (sel.empty()) fail(where, ": selects no particle");
     const std::set<int> chosen(sel.begin(), sel.end());
     for (size_t f = 0; f < m.fibres.size(); ++f)
       if (chosen.count(m.fibres.ends[f][0]) || chosen.count(m.fibres.ends[f][1])) m.fibres.scale[f] *= sc.factor;
@@ -368,6 +375,7 @@ void compile_volumes(const SceneSpec& s, const Index& index, Model& m) {
     for (const auto& t : v.triangles) used.insert(t.begin(), t.end());
     v.particles.assign(used.begin(), used.end());
     if (vs.rest_scale) {
+      if (!vs.constrained) fail(where, ".rest_scale: needs constrained: true (it changes the volume the projection keeps)");
       check_table(*vs.rest_scale, where + ".rest_scale", 1e-3, 1e3);
       v.rest_scale = vs.rest_scale;
     }
@@ -566,6 +574,8 @@ State initial_state(const Model& model) {
   s.force.assign(model.n, Vec3::Zero());
   s.previous.assign(model.n, Vec3::Zero());
   s.scratch.assign(model.n, Vec3::Zero());
+  s.start_x = s.x;
+  s.start_v = s.v;
   apply_boundary_conditions(model, 0, s.x, true);
   return s;
 }

@@ -49,7 +49,6 @@ struct Model {
     std::vector<std::array<int, 2>> ends;
     std::vector<double> k;
     std::vector<double> scale;
-    std::vector<double> rest_length;
     size_t size() const { return ends.size(); }
   } fibres;
   int fibre_chains = 0;               // fibres that start at the insertion (or given as pairs)
@@ -118,6 +117,7 @@ struct Model {
 struct State {
   std::vector<Vec3> x, v;
   std::vector<Vec3> force, previous, scratch;   // work arrays
+  std::vector<Vec3> start_x, start_v;           // the state at the start of the step
   double t = 0;
   long step = 0;
 };

@@ -150,9 +150,34 @@ bool project_volumes(const Model& m, double t, std::vector<Vec3>& x, std::vector
   return true;   // converged to round-off; the residual is reported by the monitors
 }
 
+namespace {
+
+// The first active particle with a non-finite position or velocity, or -1.
+int first_non_finite(const Model& m, const State& s) {
+  for (int p : m.active)
+    if (!s.x[p].allFinite() || !s.v[p].allFinite()) return p;
+  return -1;
+}
+
+// Puts the state back where the step started, so that a failed step leaves the last good one.
+void roll_back(const Model& m, State& s, double t) {
+  for (int p : m.active) {
+    s.x[p] = s.start_x[p];
+    s.v[p] = s.start_v[p];
+  }
+  s.t = t;
+}
+
+}  // namespace
+
 Status step(const Model& m, State& s) {
   const double h = m.integrator.time_step / m.substeps;
   const double damping = 1 / (1 + m.integrator.damping * h);
+  const double t0 = s.t;
+  for (int p : m.active) {
+    s.start_x[p] = s.x[p];
+    s.start_v[p] = s.v[p];
+  }
   Status status;
   for (int sub = 0; sub < m.substeps; ++sub) {
     // 1. forces at the current positions
@@ -168,26 +193,24 @@ Status step(const Model& m, State& s) {
     apply_boundary_conditions(m, s.t, s.x, false);
     if (m.any_constrained && !project_volumes(m, s.t, s.x, s.scratch, status.message)) {
       status.code = Status::Code::VolumeFailed;
-      for (int p : m.active) s.x[p] = s.previous[p];
+      roll_back(m, s, t0);
       return status;
     }
     // 4. velocities that agree with where the constraints put the particles
     for (int p : m.active) s.v[p] = (s.x[p] - s.previous[p]) / h;
+    // 5. no non-finite value goes further than the substep that made it
+    if (const int bad = first_non_finite(m, s); bad >= 0) {
+      std::ostringstream out;
+      out << "non-finite position or velocity of particle id " << m.ids[bad] << " at t = " << s.t << " s";
+      roll_back(m, s, t0);
+      return {Status::Code::NonFinite, out.str()};
+    }
   }
   ++s.step;
 
-  // 5. checks: non-finite values, particles flung away, energy out of all proportion
+  // 6. divergence: particles flung away, energy out of all proportion
   double worst_displacement = 0;
-  for (int p : m.active) {
-    if (!s.x[p].allFinite() || !s.v[p].allFinite()) {
-      std::ostringstream out;
-      out << "non-finite position or velocity of particle id " << m.ids[p] << " at t = " << s.t << " s";
-      status = {Status::Code::NonFinite, out.str()};
-      for (int q : m.active) s.x[q] = s.previous[q];
-      return status;
-    }
-    worst_displacement = std::max(worst_displacement, (s.x[p] - m.rest[p]).norm());
-  }
+  for (int p : m.active) worst_displacement = std::max(worst_displacement, (s.x[p] - m.rest[p]).norm());
   const double speed_limit = 10 * m.size * std::max(m.omega_max, 1 / m.integrator.time_step);
   const double energy_limit = 0.5 * speed_limit * speed_limit;
   if (worst_displacement > 2 * m.size || kinetic_energy(m, s.v) > energy_limit * m.total_mass) {

@@ -9,7 +9,6 @@
 #include <functional>
 #include <iostream>
 #include <random>
-#include <set>
 #include <string>
 #include <vector>
 
@@ -19,11 +18,14 @@
 #include "sim/shape_memory.hpp"
 #include "sim/step.hpp"
 #include "sim/volume.hpp"
+#include "test_util.hpp"
 
 namespace phrenic::sim {
 namespace {
 
 namespace fs = std::filesystem;
+
+using test::max_norm;
 
 std::string trunk_scene() { return std::string(PHRENIC_SAMPLES) + "/trunk-healthy.yaml"; }
 
@@ -35,12 +37,6 @@ std::vector<std::string> camitk_models() {
     if (e.path().extension() == ".pml") out.push_back(e.path().string());
   std::sort(out.begin(), out.end());
   return out;
-}
-
-double max_norm(const std::vector<Vec3>& v) {
-  double m = 0;
-  for (const auto& e : v) m = std::max(m, e.norm());
-  return m;
 }
 
 double max_k(const Model& m) {
@@ -67,26 +63,9 @@ Eigen::Isometry3d random_rigid_motion(std::mt19937& rng, double size) {
   return motion;
 }
 
-// The independent volume of a closed mesh (about its vertex centroid, long double).
+// The independent volume of a closed mesh (about the centroid of the vertices it uses, long double).
 double closed_volume(const std::vector<Vec3>& x, const std::vector<std::array<int, 3>>& tris) {
-  long double o[3] = {0, 0, 0};
-  std::set<int> used;
-  for (const auto& t : tris) used.insert(t.begin(), t.end());
-  for (int p : used)
-    for (int k = 0; k < 3; ++k) o[k] += x[p][k];
-  for (auto& v : o) v /= used.size();
-  long double six_v = 0;
-  for (const auto& t : tris) {
-    long double a[3], b[3], c[3];
-    for (int k = 0; k < 3; ++k) {
-      a[k] = x[t[0]][k] - o[k];
-      b[k] = x[t[1]][k] - o[k];
-      c[k] = x[t[2]][k] - o[k];
-    }
-    six_v += a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2]) +
-             a[2] * (b[0] * c[1] - b[1] * c[0]);
-  }
-  return double(six_v / 6);
+  return test::oracle_volume_about(x, tris, test::used_vertex_centroid(x, tris));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -222,13 +201,9 @@ struct Ball {
   std::vector<Tri> tris;
 };
 Ball noisy_ball(double r, const Vec3& c, std::mt19937& rng) {
-  const double phi = (1 + std::sqrt(5.0)) / 2;
   Ball b;
-  b.x = {{-1, phi, 0}, {1, phi, 0}, {-1, -phi, 0}, {1, -phi, 0}, {0, -1, phi}, {0, 1, phi},
-         {0, -1, -phi}, {0, 1, -phi}, {phi, 0, -1}, {phi, 0, 1}, {-phi, 0, -1}, {-phi, 0, 1}};
-  b.tris = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-            {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
-            {3, 8, 9},  {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
+  b.x = test::icosahedron_vertices();
+  b.tris = test::icosahedron_triangles();
   for (int l = 0; l < 2; ++l) {
     std::vector<std::array<int, 2>> parents;
     subdivide(b.x, {&b.tris}, {}, parents);

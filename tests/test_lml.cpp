@@ -7,32 +7,14 @@
 
 #include "io/errors.hpp"
 #include "io/lml.hpp"
+#include "test_util.hpp"
 
 namespace phrenic::io {
 namespace {
 
-std::string camitk(const std::string& name) {
-  return std::string(PHRENIC_TEST_DATA) + "/camitk/" + name;
-}
-
-std::string file_text(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
-
-// The message of the InputError `f` throws, or "" (and a test failure) when it throws none.
-template <typename F>
-std::string input_error(F f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no InputError";
-  return "";
-}
+using test::camitk;
+using test::input_error;
+using test::read_file;
 
 using State = LmlAxis::State;
 
@@ -47,7 +29,7 @@ void expect_axis(const LmlAxis& axis, State state, double value = 0) {
 
 TEST(Lml, CanonicalFileRoundTripsByteForByte) {
   const std::string path = camitk("test.lml");
-  const std::string original = file_text(path);
+  const std::string original = read_file(path);
   ASSERT_FALSE(original.empty());
   EXPECT_EQ(to_lml_string(read_lml(path)), original);
   std::ostringstream out;
@@ -57,7 +39,7 @@ TEST(Lml, CanonicalFileRoundTripsByteForByte) {
 
 // cube.lml holds the loads of test.lml in a hand-written layout.
 TEST(Lml, CubeIsWrittenAsTestLml) {
-  EXPECT_EQ(to_lml_string(read_lml(camitk("cube.lml"))), file_text(camitk("test.lml")));
+  EXPECT_EQ(to_lml_string(read_lml(camitk("cube.lml"))), read_file(camitk("test.lml")));
 }
 
 class LmlNonCanonical : public testing::TestWithParam<const char*> {};

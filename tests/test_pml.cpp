@@ -10,20 +10,14 @@
 
 #include "io/errors.hpp"
 #include "io/pml.hpp"
+#include "test_util.hpp"
 
 namespace phrenic::io {
 namespace {
 
-std::string camitk(const std::string& name) {
-  return std::string(PHRENIC_TEST_DATA) + "/camitk/" + name;
-}
-
-std::string file_text(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
+using test::camitk;
+using test::input_error;
+using test::read_file;
 
 // "" when equal, else the first line that differs: keeps failures readable on 160 kB files.
 std::string first_difference(const std::string& expected, const std::string& actual) {
@@ -48,25 +42,13 @@ const PmlStructuralComponent* component_named(const PmlModel& model, const std::
   return nullptr;
 }
 
-// The message of the InputError `f` throws, or "" (and a test failure) when it throws none.
-template <typename F>
-std::string input_error(F f) {
-  try {
-    f();
-  } catch (const InputError& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no InputError";
-  return "";
-}
-
 // --- byte-for-byte round trip of the canonical files ----------------------------------------
 
 class PmlCanonical : public testing::TestWithParam<const char*> {};
 
 TEST_P(PmlCanonical, ReadThenWriteReproducesTheFile) {
   const std::string path = camitk(GetParam());
-  const std::string original = file_text(path);
+  const std::string original = read_file(path);
   ASSERT_FALSE(original.empty()) << path;
   EXPECT_EQ(first_difference(original, to_pml_string(read_pml(path))), "");
 }

@@ -9,6 +9,7 @@
 #include "pipeline/scene.hpp"
 #include "pipeline/simulate.hpp"
 #include "sim/model.hpp"
+#include "test_util.hpp"
 
 namespace fs = std::filesystem;
 using namespace phrenic;
@@ -28,10 +29,7 @@ int run_phrenic(const std::string& args, const std::string& log) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
-std::string read_text(const std::string& path) {
-  std::ifstream in(path);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+using phrenic::test::read_file;
 
 fs::path fresh_dir(const std::string& name) {
   const fs::path dir = fs::path(::testing::TempDir()) / name;
@@ -81,8 +79,8 @@ TEST(Cli, SimulateWritesSummaryMonitorsAndFrames) {
   const fs::path out = fresh_dir("phrenic-cli-simulate");
   ASSERT_EQ(run_phrenic("simulate " PHRENIC_SAMPLES "/trunk-healthy.yaml --quiet --out " + out.string(),
                     (out / "log.txt").string()), 0)
-      << read_text((out / "log.txt").string());
-  const auto summary = nlohmann::json::parse(read_text((out / "summary.json").string()));
+      << read_file((out / "log.txt").string());
+  const auto summary = nlohmann::json::parse(read_file((out / "summary.json").string()));
   for (const char* key : {"steps", "substeps", "wall_s", "steps_per_s", "particles", "stable", "volumes",
                           "measures", "parameters"})
     EXPECT_TRUE(summary.contains(key)) << key;
@@ -95,7 +93,7 @@ TEST(Cli, SimulateWritesSummaryMonitorsAndFrames) {
   EXPECT_TRUE(fs::exists(out / "frames.pvd"));
   EXPECT_TRUE(fs::exists(out / "frame_000000.vtp"));
   EXPECT_TRUE(fs::exists(out / "end_inspiration.vtp"));
-  const std::string csv = read_text((out / "monitors.csv").string());
+  const std::string csv = read_file((out / "monitors.csv").string());
   EXPECT_EQ(csv.find("nan"), std::string::npos);
   EXPECT_EQ(csv.find("inf"), std::string::npos);
   for (const auto& e : fs::directory_iterator(out))
@@ -108,7 +106,7 @@ TEST(Cli, BadSceneExitsTwoAndWritesNothing) {
   std::ofstream(scene) << "geometry: {pml: missing.pml}\nmaterials: {}\n";
   const fs::path target = out / "result";
   EXPECT_EQ(run_phrenic("simulate " + scene.string() + " --out " + target.string(), (out / "log.txt").string()), 2);
-  const std::string log = read_text((out / "log.txt").string());
+  const std::string log = read_file((out / "log.txt").string());
   EXPECT_EQ(log.rfind("error: ", 0), 0u) << log;
   EXPECT_NE(log.find("missing.pml"), std::string::npos) << log;
   EXPECT_FALSE(fs::exists(target));
@@ -119,22 +117,22 @@ TEST(Cli, BadSceneExitsTwoAndWritesNothing) {
 TEST(Cli, DivergenceStopsWithAClearErrorAndNoNaN) {
   // A time step far past the stability bound with sub-stepping capped at 1: compile refuses.
   const fs::path out = fresh_dir("phrenic-cli-stiff");
-  std::string text = read_text(PHRENIC_SAMPLES "/trunk-healthy.yaml");
+  std::string text = read_file(PHRENIC_SAMPLES "/trunk-healthy.yaml");
   text.replace(text.find("time_step: 0.001"), 16, "time_step: 0.5");
   text.replace(text.find("integrator:"), 11, "integrator:\n  max_substeps: 1");
   fs::copy_file(PHRENIC_SAMPLES "/human-trunk.pml", out / "human-trunk.pml");
   std::ofstream(out / "stiff.yaml") << text;
   EXPECT_EQ(run_phrenic("simulate " + (out / "stiff.yaml").string() + " --out " + (out / "r").string(),
                     (out / "log.txt").string()), 2);
-  const std::string log = read_text((out / "log.txt").string());
+  const std::string log = read_file((out / "log.txt").string());
   EXPECT_NE(log.find("substeps for stability"), std::string::npos) << log;
 }
 
 TEST(Cli, SimulatesAPmlModelDirectly) {
   const fs::path out = fresh_dir("phrenic-cli-pml");
   EXPECT_EQ(run_phrenic("simulate " PHRENIC_TEST_DATA "/camitk/human-trunk.pml --quiet --no-frames --out " + out.string(),
-                    (out / "log.txt").string()), 0) << read_text((out / "log.txt").string());
-  const auto summary = nlohmann::json::parse(read_text((out / "summary.json").string()));
+                    (out / "log.txt").string()), 0) << read_file((out / "log.txt").string());
+  const auto summary = nlohmann::json::parse(read_file((out / "summary.json").string()));
   EXPECT_TRUE(summary["stable"].get<bool>());
   // no loads, no fibres activated... the model stays at rest
   EXPECT_LT(summary["max_displacement_mm"].get<double>(), 1e-6);
@@ -148,7 +146,7 @@ TEST(Cli, CheckAnswersEveryBadMesh) {
     if (e.path().extension() == ".md") continue;
     const std::string log = (out / (e.path().filename().string() + ".log")).string();
     const int status = run_phrenic("check --json " + e.path().string(), log);
-    const std::string text = read_text(log);
+    const std::string text = read_file(log);
     if (status == 0) {
       const auto j = nlohmann::json::parse(text);
       EXPECT_GT(j["faces"].get<int>(), 0) << e.path();
@@ -169,11 +167,11 @@ TEST(Cli, CheckAnswersEveryBadMesh) {
 TEST(Cli, CheckReportsTheRealDefects) {
   const fs::path out = fresh_dir("phrenic-cli-check2");
   ASSERT_EQ(run_phrenic("check --json " PHRENIC_TEST_DATA "/bad-meshes/joined_tetrahedra.obj", (out / "j.log").string()), 0);
-  const auto j = nlohmann::json::parse(read_text((out / "j.log").string()));
+  const auto j = nlohmann::json::parse(read_file((out / "j.log").string()));
   EXPECT_FALSE(j["manifold"].get<bool>());
   EXPECT_GT(j["nonmanifold_edges"].get<int>(), 0);
   ASSERT_EQ(run_phrenic("check --json " PHRENIC_TEST_DATA "/bodyparts3d/liver_FMA7197.obj", (out / "l.log").string()), 0);
-  const auto liver = nlohmann::json::parse(read_text((out / "l.log").string()));
+  const auto liver = nlohmann::json::parse(read_file((out / "l.log").string()));
   EXPECT_TRUE(liver["closed"].get<bool>());
   EXPECT_NEAR(liver["volume_mm3"].get<double>() / 1000, 1568.1, 0.1);
 }
@@ -194,11 +192,11 @@ TEST(Cli, BadFilesExitTwoAndWriteNothing) {
   for (const std::string name : {"empty.stl", "garbage.ply", "truncated.stl", "a-directory.obj", "missing.off"}) {
     const fs::path target = out / (name + ".vtp");
     const std::string log = (out / (name + ".log")).string();
-    EXPECT_EQ(run_phrenic("convert " + (out / name).string() + " " + target.string(), log), 2) << read_text(log);
-    const std::string text = read_text(log);
+    EXPECT_EQ(run_phrenic("convert " + (out / name).string() + " " + target.string(), log), 2) << read_file(log);
+    const std::string text = read_file(log);
     EXPECT_NE(text.find((out / name).string()), std::string::npos) << text;
     EXPECT_FALSE(fs::exists(target)) << target;
-    EXPECT_EQ(run_phrenic("check " + (out / name).string(), log), 2) << read_text(log);
+    EXPECT_EQ(run_phrenic("check " + (out / name).string(), log), 2) << read_file(log);
   }
 }
 
@@ -207,14 +205,14 @@ TEST(Cli, ConvertRepairsAndRoundTripsCanonicalPml) {
   const fs::path vtp = out / "diaphragm.vtp";
   ASSERT_EQ(run_phrenic("convert " PHRENIC_TEST_DATA "/bodyparts3d/diaphragm_FMA13295.obj " + vtp.string() +
                             " --repair weld,drop-degenerate,orient",
-                        (out / "c.log").string()), 0) << read_text((out / "c.log").string());
+                        (out / "c.log").string()), 0) << read_file((out / "c.log").string());
   ASSERT_EQ(run_phrenic("check --json " + vtp.string(), (out / "k.log").string()), 0);
-  const auto j = nlohmann::json::parse(read_text((out / "k.log").string()));
+  const auto j = nlohmann::json::parse(read_file((out / "k.log").string()));
   EXPECT_EQ(j["duplicate_vertices"].get<int>(), 0);
   EXPECT_EQ(j["degenerate_faces"].get<int>(), 0);
   EXPECT_EQ(run_phrenic("convert x.obj y.vtp --repair polish", (out / "bad.log").string()), 2);
   // PML to PML: CamiTK's canonical form, byte for byte
   const fs::path pml = out / "trunk.pml";
   ASSERT_EQ(run_phrenic("convert " PHRENIC_TEST_DATA "/camitk/human-trunk.pml " + pml.string(), (out / "p.log").string()), 0);
-  EXPECT_EQ(read_text(pml.string()), read_text(PHRENIC_TEST_DATA "/camitk/human-trunk.pml"));
+  EXPECT_EQ(read_file(pml.string()), read_file(PHRENIC_TEST_DATA "/camitk/human-trunk.pml"));
 }

@@ -148,3 +148,34 @@ TEST(Lml, LoadsBecomeBoundaryConditions) {
   EXPECT_DOUBLE_EQ(t[2].value.at(1.0), 50e9);
   EXPECT_THROW(pipeline::boundaries_from_lml(io::read_lml(PHRENIC_TEST_DATA "/camitk/load-sample2.lml"), "x"), io::InputError);
 }
+
+// The tables built from LML events follow LmlLoad::value_at (CamiTK's semantics) at every time.
+TEST(Lml, TablesFollowTheLoadsValues) {
+  for (const char* name : {"test.lml", "cube.lml", "compression-12.lml", "direction-toward.lml", "load-sample1.lml"}) {
+    const auto loads = io::read_lml(std::string(PHRENIC_TEST_DATA "/camitk/") + name);
+    std::vector<sim::BoundarySpec> b;
+    try {
+      b = pipeline::boundaries_from_lml(loads, name);
+    } catch (const io::InputError&) {
+      continue;   // a load type phrenic does not simulate
+    }
+    ASSERT_EQ(b.size(), loads.loads.size()) << name;
+    for (size_t i = 0; i < b.size(); ++i) {
+      const auto& load = loads.loads[i];
+      double factor = 0;   // the unit conversion, from the largest value
+      for (const auto& e : load.events)
+        if (e.value != 0) factor = b[i].value.at(e.date) / load.value_at(e.date);
+      for (double t = -0.5; t <= 12; t += 0.0625)
+        EXPECT_NEAR(b[i].value.at(t), factor * load.value_at(t), 1e-9 * std::abs(factor) + 1e-12)
+            << name << " load " << i << " t " << t;
+    }
+  }
+  // two events at the first date: a jump to the last of them, then linear
+  io::LmlLoads jump;
+  jump.loads.push_back({"Translation", "0", {{1, 2}, {1, 5}, {3, 1}}, {}, "mm"});
+  const auto t = pipeline::boundaries_from_lml(jump, "jump").at(0).value;
+  EXPECT_DOUBLE_EQ(t.at(0.5), 0);
+  EXPECT_DOUBLE_EQ(t.at(1), 5);
+  EXPECT_DOUBLE_EQ(t.at(2), 3);
+  EXPECT_DOUBLE_EQ(t.at(4), 1);
+}

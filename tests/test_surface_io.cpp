@@ -1,7 +1,6 @@
 // read_surface() and write_surface(): round trips through every writable format, every file of
 // tests/data/bad-meshes and bodyparts3d, and the files that must be refused.
 #include <gtest/gtest.h>
-#include <stdlib.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -15,7 +14,6 @@
 #include <limits>
 #include <map>
 #include <random>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -23,6 +21,7 @@
 #include "io/assimp_reader.hpp"
 #include "io/errors.hpp"
 #include "io/surface_io.hpp"
+#include "test_util.hpp"
 
 namespace phrenic::io {
 namespace {
@@ -37,9 +36,8 @@ const std::string kDiaphragm = kData + "/bodyparts3d/diaphragm_FMA13295.obj";
 class SurfaceIoTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    std::string pattern = ::testing::TempDir() + "phrenic_surface_io_XXXXXX";
-    ASSERT_NE(mkdtemp(pattern.data()), nullptr);
-    dir_ = pattern;
+    dir_ = test::make_temp_dir("phrenic_surface_io_");
+    ASSERT_FALSE(dir_.empty());
   }
   void TearDown() override {
     std::error_code ignored;
@@ -51,12 +49,7 @@ class SurfaceIoTest : public ::testing::Test {
 
   std::string path(const std::string& name) const { return dir_ + "/" + name; }
 
-  std::vector<std::string> files() const {
-    std::vector<std::string> names;
-    for (const auto& entry : fs::directory_iterator(dir_)) names.push_back(entry.path().filename());
-    std::sort(names.begin(), names.end());
-    return names;
-  }
+  std::vector<std::string> files() const { return test::file_names(dir_); }
 
   std::string dir_;
 };
@@ -66,22 +59,10 @@ using SurfaceIoRefuses = SurfaceIoTest;
 using SurfaceIoWrite = SurfaceIoTest;
 using SurfaceIoRead = SurfaceIoTest;
 
-std::uint64_t bits(double x) {
-  std::uint64_t b;
-  std::memcpy(&b, &x, sizeof b);
-  return b;
-}
-
-void write_bytes(const std::string& path, const std::string& bytes) {
-  std::ofstream(path, std::ios::binary) << bytes;
-}
-
-std::string read_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
+using test::bits;
+using test::contains;
+using test::read_file;
+using test::write_file;
 
 // The InputError read_surface(path) throws; fails the test when it throws none, or a message
 // that does not start with "path:" or lacks `expected`.
@@ -98,11 +79,6 @@ std::string refusal(const std::string& path, const std::string& expected = "") {
     return message;
   }
   return "";
-}
-
-bool has_note(const ReadResult& r, const std::string& text) {
-  return std::any_of(r.notes.begin(), r.notes.end(),
-                     [&](const std::string& n) { return n.find(text) != std::string::npos; });
 }
 
 std::string notes_of(const ReadResult& r) {
@@ -230,7 +206,7 @@ TEST_F(SurfaceIoRoundTrip, GeneratedMeshThroughEveryExactFormat) {
 TEST_F(SurfaceIoRoundTrip, BinaryPlyIsBitwiseAndSmall) {
   const Surface s = generated();
   write_surface(path("g.ply"), s);
-  const std::string bytes = read_bytes(path("g.ply"));
+  const std::string bytes = read_file(path("g.ply"));
   const std::size_t header = bytes.find("end_header\n") + 11;
   EXPECT_NE(bytes.find("format binary_little_endian 1.0"), std::string::npos);
   EXPECT_NE(bytes.find("property double x"), std::string::npos);
@@ -249,7 +225,7 @@ void check_stl_round_trip(const Surface& s, const std::string& first, const std:
   const ReadResult r1 = read_surface(first);
   EXPECT_EQ(r1.format, "stl");
   ASSERT_EQ(r1.surface.triangles.size(), s.triangles.size());
-  EXPECT_TRUE(has_note(r1, "welded")) << notes_of(r1);
+  EXPECT_TRUE(contains(r1.notes, "welded")) << notes_of(r1);
   EXPECT_TRUE(r1.surface.lines.empty());
   std::size_t differing = 0;
   for (std::size_t t = 0; t < s.triangles.size(); ++t) {
@@ -264,7 +240,7 @@ void check_stl_round_trip(const Surface& s, const std::string& first, const std:
   const ReadResult r2 = read_surface(second);
   expect_same_vertices(r1.surface.vertices, r2.surface.vertices);
   EXPECT_EQ(r1.surface.triangles, r2.surface.triangles);
-  EXPECT_EQ(read_bytes(first), read_bytes(second));
+  EXPECT_EQ(read_file(first), read_file(second));
 }
 
 TEST_F(SurfaceIoRoundTrip, StlIsExactAfterTheFirstFloatRounding) {
@@ -275,7 +251,7 @@ TEST_F(SurfaceIoRoundTrip, StlIsExactAfterTheFirstFloatRounding) {
   s = generated();
   for (auto& v : s.vertices) v.z() = std::max(-1e30, std::min(1e30, v.z()));
   check_stl_round_trip(s, path("a.stl"), path("b.stl"));
-  const std::string bytes = read_bytes(path("a.stl"));
+  const std::string bytes = read_file(path("a.stl"));
   EXPECT_EQ(bytes.size(), 84 + 50 * s.triangles.size());
   EXPECT_NE(bytes.compare(0, 5, "solid"), 0);  // a binary STL must not look ASCII
 }
@@ -310,7 +286,7 @@ TEST_F(SurfaceIoRoundTrip, PointDataSurvivesVtpAndVtk) {
     EXPECT_EQ(r.surface.point_data[0].name, "pressure kPa");  // a blank in a VTK name: %20
     EXPECT_EQ(r.surface.point_data[2].components, 2);         // VTK: a FIELD array
   }
-  const std::string vtk = read_bytes(path("data.vtk"));
+  const std::string vtk = read_file(path("data.vtk"));
   EXPECT_NE(vtk.find("SCALARS pressure%20kPa double 1\nLOOKUP_TABLE default\n"), std::string::npos);
   EXPECT_NE(vtk.find("VECTORS displacement double\n"), std::string::npos);
   EXPECT_NE(vtk.find("FIELD FieldData 1\npair%20%25 2 20 double\n"), std::string::npos);
@@ -403,7 +379,7 @@ TEST(SurfaceIoBadMeshes, EveryFileLoadsOrIsRefusedWithItsReason) {
     EXPECT_EQ(r.surface.vertices.size(), loads->second.vertices);
     EXPECT_EQ(r.surface.triangles.size(), loads->second.triangles);
     for (const std::string& note : loads->second.notes) {
-      EXPECT_TRUE(has_note(r, note)) << "no note '" << note << "' in " << notes_of(r);
+      EXPECT_TRUE(contains(r.notes, note)) << "no note '" << note << "' in " << notes_of(r);
     }
     EXPECT_EQ(r.surface.region_names, loads->second.regions);
     if (!r.surface.region_names.empty()) {
@@ -505,14 +481,14 @@ TEST(SurfaceIoBodyParts3d, EveryObjLoadsWithAllItsVerticesAndFaces) {
 // Files that must be refused
 
 TEST_F(SurfaceIoRefuses, TruncatedBinaryStl) {
-  const std::string bytes = read_bytes(kBad + "shared.STL");
-  write_bytes(path("truncated.stl"), bytes.substr(0, bytes.size() - 10));
+  const std::string bytes = read_file(kBad + "shared.STL");
+  write_file(path("truncated.stl"), bytes.substr(0, bytes.size() - 10));
   refusal(path("truncated.stl"), "declares 24 facets");
-  write_bytes(path("short.stl"), bytes.substr(0, 60));
+  write_file(path("short.stl"), bytes.substr(0, 60));
   refusal(path("short.stl"), "too short for a binary STL");
   // A binary STL whose header begins with "solid", truncated: not taken for ASCII.
-  const std::string solid = read_bytes(kBad + "origin_inside.STL");
-  write_bytes(path("solid_truncated.stl"), solid.substr(0, solid.size() - 50));
+  const std::string solid = read_file(kBad + "origin_inside.STL");
+  write_file(path("solid_truncated.stl"), solid.substr(0, solid.size() - 50));
   refusal(path("solid_truncated.stl"), "holds binary data");
 }
 
@@ -524,12 +500,12 @@ TEST_F(SurfaceIoRefuses, GarbageWithASurfaceExtension) {
   for (const std::string ext :
        {".stl", ".ply", ".obj", ".vtk", ".off", ".pml", ".vtp", ".gltf", ".glb"}) {
     SCOPED_TRACE(ext);
-    write_bytes(path(std::string("noise") + ext), noise);
+    write_file(path(std::string("noise") + ext), noise);
     refusal(path(std::string("noise") + ext));
-    write_bytes(path(std::string("text") + ext), text);
+    write_file(path(std::string("text") + ext), text);
     refusal(path(std::string("text") + ext));
   }
-  write_bytes(path("solid.stl"), "solid x\nfoo bar baz\n");
+  write_file(path("solid.stl"), "solid x\nfoo bar baz\n");
   refusal(path("solid.stl"), "no triangles");
 }
 
@@ -538,7 +514,7 @@ TEST_F(SurfaceIoRefuses, DirectoryMissingEmptyUnknown) {
   refusal(path("folder.stl"), "is a directory");
   refusal(path("missing.obj"), "no such file");
   for (const std::string ext : {".stl", ".obj", ".ply", ".off", ".vtk", ".vtp", ".pml", ".glb"}) {
-    write_bytes(path(std::string("empty") + ext), "");
+    write_file(path(std::string("empty") + ext), "");
     refusal(path(std::string("empty") + ext), "empty file (0 bytes)");
   }
   fs::copy_file(kBad + "two_objects.obj", path("mesh.xyz"));
@@ -556,11 +532,11 @@ TEST_F(SurfaceIoRefuses, UnreadableFile) {
 }
 
 TEST_F(SurfaceIoRefuses, NonFiniteCoordinates) {
-  write_bytes(path("nan.obj"), "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n");
+  write_file(path("nan.obj"), "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n");
   refusal(path("nan.obj"), ":2: vertex 1 has a non-finite coordinate");
-  write_bytes(path("inf.off"), "OFF\n3 1 0\n0 0 0\n1 inf 0\n0 1 0\n3 0 1 2\n");
+  write_file(path("inf.off"), "OFF\n3 1 0\n0 0 0\n1 inf 0\n0 1 0\n3 0 1 2\n");
   refusal(path("inf.off"), ":4: vertex 1 has a non-finite coordinate");
-  write_bytes(path("nan.vtk"),
+  write_file(path("nan.vtk"),
               "# vtk DataFile Version 3.0\nx\nASCII\nDATASET POLYDATA\nPOINTS 3 float\n"
               "0 0 0 1 0 0 0 nan 0\nPOLYGONS 1 4\n3 0 1 2\n");
   refusal(path("nan.vtk"), "point 2 has a non-finite coordinate");
@@ -574,40 +550,40 @@ TEST_F(SurfaceIoRefuses, NonFiniteCoordinates) {
     stl.append(reinterpret_cast<const char*>(values), sizeof values);
     stl.append(2, '\0');
   }
-  write_bytes(path("nan.stl"), stl);
+  write_file(path("nan.stl"), stl);
   refusal(path("nan.stl"), "facet 1 vertex 2 has a non-finite coordinate");
   // Binary PLY with double coordinates.
   Surface s;
   s.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
   s.triangles = {{0, 1, 2}};
   write_surface(path("ok.ply"), s);
-  std::string ply = read_bytes(path("ok.ply"));
+  std::string ply = read_file(path("ok.ply"));
   const double nan = std::numeric_limits<double>::quiet_NaN();
   std::memcpy(&ply[ply.find("end_header\n") + 11 + 24 + 8], &nan, 8);
-  write_bytes(path("nan.ply"), ply);
+  write_file(path("nan.ply"), ply);
   refusal(path("nan.ply"), "vertex 1 has a non-finite coordinate");
 }
 
 TEST_F(SurfaceIoRefuses, ObjErrorsNameTheLine) {
-  write_bytes(path("range.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
+  write_file(path("range.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n");
   refusal(path("range.obj"), ":4: refers to vertex 9 but the file has 3 vertices");
-  write_bytes(path("zero.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n");
+  write_file(path("zero.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 0 1 2\n");
   refusal(path("zero.obj"), ":4: vertex index 0");
-  write_bytes(path("before.obj"), "v 0 0 0\nf -1 -2 -3\n");
+  write_file(path("before.obj"), "v 0 0 0\nf -1 -2 -3\n");
   refusal(path("before.obj"), ":2: relative vertex index -2 reaches before the first vertex");
-  write_bytes(path("word.obj"), "v 0 0 0\nv 1 0 x\n");
+  write_file(path("word.obj"), "v 0 0 0\nv 1 0 x\n");
   refusal(path("word.obj"), ":2: vertex 1: 'x' is not a number");
-  write_bytes(path("two.obj"), "v 0 0 0\nv 1 0 0\nf 1 2\n");
+  write_file(path("two.obj"), "v 0 0 0\nv 1 0 0\nf 1 2\n");
   refusal(path("two.obj"), ":3: a face needs at least 3 vertices");
-  write_bytes(path("statement.obj"), "v 0 0 0\nvertex 1 2 3\n");
+  write_file(path("statement.obj"), "v 0 0 0\nvertex 1 2 3\n");
   refusal(path("statement.obj"), ":2: 'vertex' is not an OBJ statement");
-  write_bytes(path("binary.obj"), std::string("v 0 0 0\n\0\1\2", 11));
+  write_file(path("binary.obj"), std::string("v 0 0 0\n\0\1\2", 11));
   refusal(path("binary.obj"), "binary data");
 }
 
 TEST_F(SurfaceIoRead, ObjSyntax) {
   // Negative indices, v/vt/vn forms, a continued line, comments, a line element, groups.
-  write_bytes(path("syntax.obj"),
+  write_file(path("syntax.obj"),
               "# comment\nv 0 0 0\nv 1 0 0 # a comment\nv 0 1 0\nv 0 0 1 1.0\nvt 0 0\n"
               "vn 0 0 1\ng one\nf -4/1/1 -3/1/1 \\\n -2/1/1\ng two\nf 1//1 2//1 4//1\n"
               "l 1 2 3\ng one\nf 1 3 4\nv 1 1 1\nv 1 1 1\n");
@@ -620,36 +596,36 @@ TEST_F(SurfaceIoRead, ObjSyntax) {
   EXPECT_EQ(r.surface.triangle_region, (std::vector<int>{0, 1, 0}));
   EXPECT_EQ(r.surface.vertices[1].x(), 1.0);
   // A byte order mark and CRLF line ends.
-  write_bytes(path("bom.obj"), "\xEF\xBB\xBFv 0 0 0\r\nv 1 0 0\r\nv 0 1 0\r\nf 1 2 3\r\n");
+  write_file(path("bom.obj"), "\xEF\xBB\xBFv 0 0 0\r\nv 1 0 0\r\nv 0 1 0\r\nf 1 2 3\r\n");
   EXPECT_EQ(read_surface(path("bom.obj")).surface.triangles.size(), 1u);
 }
 
 TEST_F(SurfaceIoRefuses, PlyProblems) {
   Surface s = generated();
   write_surface(path("good.ply"), s);
-  const std::string good = read_bytes(path("good.ply"));
-  write_bytes(path("truncated.ply"), good.substr(0, good.size() - 20));
+  const std::string good = read_file(path("good.ply"));
+  write_file(path("truncated.ply"), good.substr(0, good.size() - 20));
   refusal(path("truncated.ply"), "truncated: the header declares 3 edge elements");
-  write_bytes(path("cut_face.ply"), good.substr(0, good.size() - 24 - 5));
+  write_file(path("cut_face.ply"), good.substr(0, good.size() - 24 - 5));
   refusal(path("cut_face.ply"), "truncated: the data ends in face 23 of 24");
-  write_bytes(path("very_truncated.ply"), good.substr(0, good.find("end_header\n") + 40));
+  write_file(path("very_truncated.ply"), good.substr(0, good.find("end_header\n") + 40));
   refusal(path("very_truncated.ply"), "truncated: the header declares 20 vertex elements");
-  write_bytes(path("longer.ply"), good + "xyz");
+  write_file(path("longer.ply"), good + "xyz");
   refusal(path("longer.ply"), "3 bytes after the last element");
-  write_bytes(path("no_end.ply"), good.substr(0, good.find("end_header")));
+  write_file(path("no_end.ply"), good.substr(0, good.find("end_header")));
   refusal(path("no_end.ply"), "no end_header");
   const std::string header =
       "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
       "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
-  write_bytes(path("range.ply"), header + "0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n");
+  write_file(path("range.ply"), header + "0 0 0\n1 0 0\n0 1 0\n3 0 1 3\n");
   refusal(path("range.ply"), "face 0 refers to vertex 3 but there are 3 vertices");
-  write_bytes(path("short.ply"), header + "0 0 0\n1 0 0\n0 1 0\n");
+  write_file(path("short.ply"), header + "0 0 0\n1 0 0\n0 1 0\n");
   refusal(path("short.ply"), "truncated: the data ends in face 0 of 1");
-  write_bytes(path("word.ply"), header + "0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n");
+  write_file(path("word.ply"), header + "0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n");
   refusal(path("word.ply"), ":11: vertex 1 property y: 'zero' is not a number");
-  write_bytes(path("extra.ply"), header + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n4\n");
+  write_file(path("extra.ply"), header + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n4\n");
   refusal(path("extra.ply"), "'4' after the last element");
-  write_bytes(path("format.ply"), "ply\nformat binary_middle_endian 1.0\nend_header\n");
+  write_file(path("format.ply"), "ply\nformat binary_middle_endian 1.0\nend_header\n");
   refusal(path("format.ply"), ":2: format 'binary_middle_endian'");
 }
 
@@ -658,12 +634,12 @@ TEST_F(SurfaceIoRead, PlyAsciiBigEndianAndQuads) {
       "ply\nformat ascii 1.0\ncomment a quad\nelement vertex 4\nproperty double x\n"
       "property double y\nproperty double z\nproperty uchar red\nelement face 1\n"
       "property list uchar int vertex_index\nend_header\n";
-  write_bytes(path("quad.ply"), header + "0 0 0 1\n1 0 0 2\n1 1 0.1 3\n0 1 0 4\n4 0 1 2 3\n");
+  write_file(path("quad.ply"), header + "0 0 0 1\n1 0 0 2\n1 1 0.1 3\n0 1 0 4\n4 0 1 2 3\n");
   const ReadResult quad = read_surface(path("quad.ply"));
   EXPECT_EQ(quad.surface.triangles, (std::vector<std::array<int, 3>>{{0, 1, 2}, {0, 2, 3}}));
   EXPECT_EQ(quad.surface.vertices[2].z(), 0.1);
-  EXPECT_TRUE(has_note(quad, "1 polygons split into triangles")) << notes_of(quad);
-  EXPECT_TRUE(has_note(quad, "vertex.red")) << notes_of(quad);
+  EXPECT_TRUE(contains(quad.notes, "1 polygons split into triangles")) << notes_of(quad);
+  EXPECT_TRUE(contains(quad.notes, "vertex.red")) << notes_of(quad);
 
   // Big-endian float coordinates, a uint index list, an extra element.
   std::string be =
@@ -680,40 +656,40 @@ TEST_F(SurfaceIoRead, PlyAsciiBigEndianAndQuads) {
   for (std::uint32_t i : {2u, 1u, 0u}) put(&i, 4);
   const std::int16_t shine = 7;
   put(&shine, 2);
-  write_bytes(path("be.ply"), be);
+  write_file(path("be.ply"), be);
   const ReadResult r = read_surface(path("be.ply"));
   ASSERT_EQ(r.surface.vertices.size(), 3u);
   EXPECT_EQ(r.surface.vertices[0].x(), double(0.1f));
   EXPECT_EQ(r.surface.vertices[2].z(), -2.5);
   EXPECT_EQ(r.surface.triangles, (std::vector<std::array<int, 3>>{{2, 1, 0}}));
-  EXPECT_TRUE(has_note(r, "elements ignored: material (1)")) << notes_of(r);
+  EXPECT_TRUE(contains(r.notes, "elements ignored: material (1)")) << notes_of(r);
 }
 
 TEST_F(SurfaceIoRefuses, OffProblems) {
-  write_bytes(path("range.off"), "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n");
+  write_file(path("range.off"), "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n");
   refusal(path("range.off"), ":6: face 0 refers to vertex 7 but there are 3 vertices");
-  write_bytes(path("truncated.off"), "OFF\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n");
+  write_file(path("truncated.off"), "OFF\n4 2 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 1 2\n");
   refusal(path("truncated.off"), "truncated: the file ends after 1 faces");
-  write_bytes(path("few.off"), "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n4 0 1 2\n");
+  write_file(path("few.off"), "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n4 0 1 2\n");
   refusal(path("few.off"), ":6: face 0 has 4 vertices but the line lists 3");
-  write_bytes(path("more.off"), "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 0 1 2\n");
+  write_file(path("more.off"), "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 0 1 2\n");
   refusal(path("more.off"), ":7: '3' after the last face");
-  write_bytes(path("binary.off"), "OFF BINARY\n3 1 0\n");
+  write_file(path("binary.off"), "OFF BINARY\n3 1 0\n");
   refusal(path("binary.off"), "binary OFF is not supported");
-  write_bytes(path("four.off"), "4OFF\n3 1 0\n");
+  write_file(path("four.off"), "4OFF\n3 1 0\n");
   refusal(path("four.off"), "only 3-D OFF");
   // Counts on the OFF line, no keyword at all, colours: all read.
-  write_bytes(path("inline.off"),
+  write_file(path("inline.off"),
               "COFF 3 1 0\n0 0 0 1 0 0 1\n1 0 0 1 0 0 1\n0 1 0 1 0 0 1\n3 0 1 2\n");
   EXPECT_EQ(read_surface(path("inline.off")).surface.triangles.size(), 1u);
-  write_bytes(path("bare.off"), "3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  write_file(path("bare.off"), "3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
   EXPECT_EQ(read_surface(path("bare.off")).surface.vertices.size(), 3u);
 }
 
 const std::string kVtkHeader = "# vtk DataFile Version 3.0\ntitle\nASCII\nDATASET POLYDATA\n";
 
 TEST_F(SurfaceIoRead, VtkPolygonsStripsLinesAndData) {
-  write_bytes(path("mixed.vtk"),
+  write_file(path("mixed.vtk"),
               kVtkHeader +
                   "FIELD FieldData 1\nTIME 1 1 double\n0.5\n"
                   "POINTS 5 float\n0 0 0 1 0 0 1 1 0\n0 1 0 0.5 0.5 1\n"
@@ -738,14 +714,14 @@ TEST_F(SurfaceIoRead, VtkPolygonsStripsLinesAndData) {
   EXPECT_EQ(r.surface.point_data[1].components, 3);
   EXPECT_EQ(r.surface.point_data[2].name, "uv");
   EXPECT_EQ(r.surface.point_data[2].components, 2);
-  EXPECT_TRUE(has_note(r, "1 polygons split into triangles")) << notes_of(r);
-  EXPECT_TRUE(has_note(r, "1 triangle strips split into 2 triangles")) << notes_of(r);
-  EXPECT_TRUE(has_note(r, "1 VERTICES cells ignored")) << notes_of(r);
-  EXPECT_TRUE(has_note(r, "ignored: TIME, id")) << notes_of(r);
+  EXPECT_TRUE(contains(r.notes, "1 polygons split into triangles")) << notes_of(r);
+  EXPECT_TRUE(contains(r.notes, "1 triangle strips split into 2 triangles")) << notes_of(r);
+  EXPECT_TRUE(contains(r.notes, "1 VERTICES cells ignored")) << notes_of(r);
+  EXPECT_TRUE(contains(r.notes, "ignored: TIME, id")) << notes_of(r);
 }
 
 TEST_F(SurfaceIoRead, VtkVersion5OffsetsAndConnectivity) {
-  write_bytes(path("v5.vtk"),
+  write_file(path("v5.vtk"),
               "# vtk DataFile Version 5.1\nvtk output\nASCII\nDATASET POLYDATA\n"
               "POINTS 4 float\n0 0 0 1 0 0 1 1 0 0 1 0\n\n"
               "POLYGONS 3 6\nOFFSETS vtktypeint64\n0 3 6\nCONNECTIVITY vtktypeint64\n"
@@ -755,28 +731,28 @@ TEST_F(SurfaceIoRead, VtkVersion5OffsetsAndConnectivity) {
 }
 
 TEST_F(SurfaceIoRefuses, VtkProblems) {
-  write_bytes(path("binary.vtk"), "# vtk DataFile Version 3.0\nx\nBINARY\nDATASET POLYDATA\n");
+  write_file(path("binary.vtk"), "# vtk DataFile Version 3.0\nx\nBINARY\nDATASET POLYDATA\n");
   refusal(path("binary.vtk"), ":3: only ASCII POLYDATA is supported (this file is BINARY)");
-  write_bytes(path("grid.vtk"),
+  write_file(path("grid.vtk"),
               "# vtk DataFile Version 3.0\nx\nASCII\nDATASET UNSTRUCTURED_GRID\nPOINTS 0 float\n");
   refusal(path("grid.vtk"),
           "only ASCII POLYDATA is supported (this file holds DATASET "
           "UNSTRUCTURED_GRID)");
-  write_bytes(path("size.vtk"),
+  write_file(path("size.vtk"),
               kVtkHeader + "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 1 5\n3 0 1 2\n");
   refusal(path("size.vtk"), "POLYGONS: the 1 cells hold 4 numbers, not the 5 declared");
-  write_bytes(path("range.vtk"),
+  write_file(path("range.vtk"),
               kVtkHeader + "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 1 4\n3 0 1 3\n");
   refusal(path("range.vtk"), "POLYGONS cell 0 refers to point 3 but there are 3 points");
-  write_bytes(path("short.vtk"), kVtkHeader + "POINTS 4 float\n0 0 0 1 0 0 0 1 0\n");
+  write_file(path("short.vtk"), kVtkHeader + "POINTS 4 float\n0 0 0 1 0 0 0 1 0\n");
   refusal(path("short.vtk"), "the file ends where point 3 coordinate was expected");
-  write_bytes(path("data.vtk"), kVtkHeader +
+  write_file(path("data.vtk"), kVtkHeader +
                                     "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYGONS 1 4\n"
                                     "3 0 1 2\nPOINT_DATA 4\n");
   refusal(path("data.vtk"), "POINT_DATA 4 but there are 3 points");
-  write_bytes(path("word.vtk"), kVtkHeader + "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYHEDRA 1 4\n");
+  write_file(path("word.vtk"), kVtkHeader + "POINTS 3 float\n0 0 0 1 0 0 0 1 0\nPOLYHEDRA 1 4\n");
   refusal(path("word.vtk"), ":7: unexpected 'POLYHEDRA'");
-  write_bytes(path("header.vtk"), "# not vtk\n");
+  write_file(path("header.vtk"), "# not vtk\n");
   refusal(path("header.vtk"), ":1: not a VTK legacy file");
 }
 
@@ -790,7 +766,7 @@ TEST_F(SurfaceIoRead, GltfPlacesMeshesByTheirNodes) {
     "bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":48},{"buffer":0,"byteOffset":48,"byteLength":6}],
     "accessors":[{"bufferView":0,"componentType":5126,"count":4,"type":"VEC3","min":[0,0,0],"max":[1,1,0]},
                  {"bufferView":1,"componentType":5123,"count":3,"type":"SCALAR"}]})";
-  write_bytes(path("two.gltf"), gltf);
+  write_file(path("two.gltf"), gltf);
   const ReadResult r = read_surface(path("two.gltf"));
   EXPECT_EQ(r.format, "gltf");
   ASSERT_EQ(r.surface.vertices.size(), 8u);
@@ -798,7 +774,7 @@ TEST_F(SurfaceIoRead, GltfPlacesMeshesByTheirNodes) {
   EXPECT_EQ(r.surface.vertices[5], Eigen::Vector3d(11, 0, 0));
   EXPECT_EQ(r.surface.triangles, (std::vector<std::array<int, 3>>{{0, 1, 2}, {4, 5, 6}}));
   EXPECT_EQ(r.surface.region_names, (std::vector<std::string>{"tri", "tri #2"}));
-  EXPECT_TRUE(has_note(r, "node transforms applied to 1 of 2 mesh instances")) << notes_of(r);
+  EXPECT_TRUE(contains(r.notes, "node transforms applied to 1 of 2 mesh instances")) << notes_of(r);
 }
 
 TEST(SurfaceIoPml, TrianglesOfEveryComponentOneRegionEach) {
@@ -809,7 +785,7 @@ TEST(SurfaceIoPml, TrianglesOfEveryComponentOneRegionEach) {
   EXPECT_EQ(r.surface.triangles.size(), 20u);
   EXPECT_EQ(r.surface.region_names,
             (std::vector<std::string>{"Facet of region #0 (icosahedron)", "Facet of Chapeau(5)"}));
-  EXPECT_TRUE(has_note(r, "13 POLY_VERTEX")) << notes_of(r);
+  EXPECT_TRUE(contains(r.notes, "13 POLY_VERTEX")) << notes_of(r);
   const ReadResult trunk = read_surface(kData + "/camitk/human-trunk.pml");
   EXPECT_EQ(trunk.surface.triangles.size(), 168u);
   EXPECT_EQ(trunk.surface.lines.size(), 149u);
@@ -828,9 +804,9 @@ TEST_F(SurfaceIoWrite, NonFiniteLeavesNoFileAndKeepsTheOldOne) {
     EXPECT_THROW(write_surface(path(std::string("nan") + ext), s), std::invalid_argument);
   }
   EXPECT_TRUE(files().empty());
-  write_bytes(path("old.obj"), "old");
+  write_file(path("old.obj"), "old");
   EXPECT_THROW(write_surface(path("old.obj"), s), std::invalid_argument);
-  EXPECT_EQ(read_bytes(path("old.obj")), "old");
+  EXPECT_EQ(read_file(path("old.obj")), "old");
   EXPECT_EQ(files(), std::vector<std::string>{"old.obj"});
 
   Surface infinite_data = generated();
@@ -865,16 +841,16 @@ TEST_F(SurfaceIoWrite, ObjAndVtkText) {
   s.vertices = {{0.1, -0.0, 1e-300}, {1, 0, 0}, {0, 1, 0}};
   s.triangles = {{0, 1, 2}};
   write_surface(path("t.obj"), s);
-  EXPECT_EQ(read_bytes(path("t.obj")),
+  EXPECT_EQ(read_file(path("t.obj")),
             "# written by phrenic: 3 vertices, 1 triangles, 0 lines\n"
             "v 0.10000000000000001 -0 1e-300\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
   write_surface(path("t.vtk"), s);
-  EXPECT_EQ(read_bytes(path("t.vtk")),
+  EXPECT_EQ(read_file(path("t.vtk")),
             "# vtk DataFile Version 3.0\nphrenic surface\nASCII\nDATASET POLYDATA\n"
             "POINTS 3 double\n0.10000000000000001 -0 1e-300\n1 0 0\n0 1 0\n"
             "POLYGONS 1 4\n3 0 1 2\n");
   write_surface(path("t.pml"), s);
-  const std::string pml = read_bytes(path("t.pml"));
+  const std::string pml = read_file(path("t.pml"));
   EXPECT_NE(pml.find("x=\"0.10000000000000001\""), std::string::npos) << pml;
   EXPECT_NE(pml.find("<structuralComponent name=\"surface\">"), std::string::npos) << pml;
   EXPECT_NE(pml.find("type=\"TRIANGLE\""), std::string::npos) << pml;

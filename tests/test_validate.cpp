@@ -22,6 +22,7 @@
 #include "io/surface.hpp"
 #include "io/surface_io.hpp"
 #include "io/validate.hpp"
+#include "test_util.hpp"
 
 namespace phrenic::io {
 namespace {
@@ -30,11 +31,7 @@ using V3 = Eigen::Vector3d;
 using Tri = std::array<int, 3>;
 const double kPi = 3.14159265358979323846;
 
-bool contains(const std::vector<std::string>& lines, const std::string& what) {
-  for (const auto& l : lines)
-    if (l.find(what) != std::string::npos) return true;
-  return false;
-}
+using test::contains;
 
 std::string joined(const std::vector<std::string>& lines) {
   std::string out;
@@ -46,14 +43,10 @@ std::string joined(const std::vector<std::string>& lines) {
 
 // Regular icosahedron on the unit sphere, outward faces.
 Surface icosahedron() {
-  const double phi = (1 + std::sqrt(5.0)) / 2;
   Surface s;
-  s.vertices = {{-1, phi, 0}, {1, phi, 0}, {-1, -phi, 0}, {1, -phi, 0}, {0, -1, phi}, {0, 1, phi},
-                {0, -1, -phi}, {0, 1, -phi}, {phi, 0, -1}, {phi, 0, 1}, {-phi, 0, -1}, {-phi, 0, 1}};
+  s.vertices = test::icosahedron_vertices();
   for (auto& v : s.vertices) v.normalize();
-  s.triangles = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-                 {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
-                 {3, 8, 9},  {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
+  s.triangles = test::icosahedron_triangles();
   return s;
 }
 
@@ -84,28 +77,12 @@ Surface icosphere(int levels, double r, const V3& c = V3::Zero()) {
 }
 
 // Independent volume oracle: 1/6 Σ det[a − o, b − o, c − o] in long double, o = bounding-box centre.
+// Faces with a repeated vertex are left out.
 double oracle_volume(const Surface& s) {
-  long double lo[3] = {1e300, 1e300, 1e300}, hi[3] = {-1e300, -1e300, -1e300};
-  for (const auto& p : s.vertices)
-    for (int k = 0; k < 3; ++k) {
-      lo[k] = std::min<long double>(lo[k], p[k]);
-      hi[k] = std::max<long double>(hi[k], p[k]);
-    }
-  long double o[3];
-  for (int k = 0; k < 3; ++k) o[k] = (lo[k] + hi[k]) / 2;
-  long double six_v = 0;
-  for (const auto& t : s.triangles) {
-    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) continue;
-    long double a[3], b[3], c[3];
-    for (int k = 0; k < 3; ++k) {
-      a[k] = s.vertices[t[0]][k] - o[k];
-      b[k] = s.vertices[t[1]][k] - o[k];
-      c[k] = s.vertices[t[2]][k] - o[k];
-    }
-    six_v += a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2]) +
-             a[2] * (b[0] * c[1] - b[1] * c[0]);
-  }
-  return double(six_v / 6);
+  std::vector<Tri> proper;
+  for (const auto& t : s.triangles)
+    if (t[0] != t[1] && t[1] != t[2] && t[0] != t[2]) proper.push_back(t);
+  return test::oracle_volume_about(s.vertices, proper, test::bounding_box_centre(s.vertices));
 }
 
 // Smallest distance from c to a face plane (the radius of the ball the polyhedron contains).

@@ -18,13 +18,13 @@
 #include "sim/model.hpp"
 #include "sim/step.hpp"
 #include "sim/volume.hpp"
+#include "test_util.hpp"
 
 namespace phrenic::sim {
 namespace {
 
-std::string camitk(const std::string& name) {
-  return std::string(PHRENIC_TEST_DATA) + "/camitk/" + name;
-}
+using test::camitk;
+using test::max_norm;
 
 struct Mesh {
   std::vector<Vec3> x;
@@ -34,22 +34,7 @@ struct Mesh {
 // An independent signed volume: 1/6 Σ det[a − o, b − o, c − o] in long double, about the
 // vertex centroid (not the triangles' centroid reference_point uses).
 double oracle_volume(const std::vector<Vec3>& x, const Triangles& tris) {
-  long double o[3] = {0, 0, 0};
-  for (const auto& p : x)
-    for (int k = 0; k < 3; ++k) o[k] += p[k];
-  for (auto& v : o) v /= x.size();
-  long double six_v = 0;
-  for (const auto& t : tris) {
-    long double a[3], b[3], c[3];
-    for (int k = 0; k < 3; ++k) {
-      a[k] = x[t[0]][k] - o[k];
-      b[k] = x[t[1]][k] - o[k];
-      c[k] = x[t[2]][k] - o[k];
-    }
-    six_v += a[0] * (b[1] * c[2] - b[2] * c[1]) + a[1] * (b[2] * c[0] - b[0] * c[2]) +
-             a[2] * (b[0] * c[1] - b[1] * c[0]);
-  }
-  return double(six_v / 6);
+  return test::oracle_volume_about(x, tris, test::vertex_centroid(x));
 }
 
 double volume_about_centroid(const std::vector<Vec3>& x, const Triangles& tris) {
@@ -65,13 +50,9 @@ void orient_outward(Mesh& m) {
 
 // The regular icosahedron of edge 2 ((0, ±1, ±φ) and cyclic permutations), outward faces.
 Mesh unit_icosahedron() {
-  const double phi = (1 + std::sqrt(5.0)) / 2;
   Mesh m;
-  m.x = {{-1, phi, 0}, {1, phi, 0}, {-1, -phi, 0}, {1, -phi, 0}, {0, -1, phi}, {0, 1, phi},
-         {0, -1, -phi}, {0, 1, -phi}, {phi, 0, -1}, {phi, 0, 1}, {-phi, 0, -1}, {-phi, 0, 1}};
-  m.tris = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-            {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
-            {3, 8, 9},  {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
+  m.x = test::icosahedron_vertices();
+  m.tris = test::icosahedron_triangles();
   return m;
 }
 
@@ -353,12 +334,6 @@ std::vector<Vec3> central_differences(const std::function<double(const std::vect
       g[i][k] = (plus - minus) / (2 * h);
     }
   return g;
-}
-
-double max_norm(const std::vector<Vec3>& v) {
-  double m = 0;
-  for (const auto& e : v) m = std::max(m, e.norm());
-  return m;
 }
 
 double max_difference(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {

@@ -1,20 +1,15 @@
 #include "io/vtk.hpp"
 
 #include "io/errors.hpp"
+#include "test_util.hpp"
 
 #include <gtest/gtest.h>
-#include <stdlib.h>
 
-#include <algorithm>
 #include <array>
 #include <cmath>
-#include <cstdint>
-#include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <regex>
-#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -28,40 +23,21 @@ namespace fs = std::filesystem;
 class VtkTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    std::string pattern = ::testing::TempDir() + "phrenic_vtk_XXXXXX";
-    ASSERT_NE(mkdtemp(pattern.data()), nullptr);
-    dir_ = pattern;
+    dir_ = test::make_temp_dir("phrenic_vtk_");
+    ASSERT_FALSE(dir_.empty());
   }
   void TearDown() override { fs::remove_all(dir_); }
 
   std::string path(const std::string& name) const { return dir_ + "/" + name; }
 
-  std::vector<std::string> files() const {
-    std::vector<std::string> names;
-    for (const auto& entry : fs::directory_iterator(dir_)) names.push_back(entry.path().filename());
-    std::sort(names.begin(), names.end());
-    return names;
-  }
+  std::vector<std::string> files() const { return test::file_names(dir_); }
 
   std::string dir_;
 };
 
-std::uint64_t bits(double x) {
-  std::uint64_t b;
-  std::memcpy(&b, &x, sizeof b);
-  return b;
-}
-
-void write_text(const std::string& path, const std::string& text) {
-  std::ofstream(path, std::ios::binary) << text;
-}
-
-std::string read_text(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
+using test::bits;
+using test::read_file;
+using test::write_file;
 
 // Values that a short or locale-dependent printer would not bring back bit for bit.
 const std::vector<double> kAwkward = {
@@ -152,7 +128,7 @@ TEST_F(VtkTest, RoundTripKeepsEveryBit) {
 
 TEST_F(VtkTest, WritesAsciiPolyDataLayout) {
   write_vtp(path("mesh.vtp"), sample_surface());
-  const std::string text = read_text(path("mesh.vtp"));
+  const std::string text = read_file(path("mesh.vtp"));
   for (const char* expected :
        {"<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\">",
         "NumberOfPoints=\"4\" NumberOfPolys=\"2\" NumberOfLines=\"2\"",
@@ -240,7 +216,7 @@ TEST_F(VtkTest, UnwritableDirectoryIsARuntimeError) {
 
 TEST_F(VtkTest, ReadsGeneralPolyData) {
   // Int32 cells, Float32 and Int32 point data, a polyline of four points, verts ignored.
-  write_text(path("general.vtp"),
+  write_file(path("general.vtp"),
              polydata("NumberOfPoints=\"4\" NumberOfVerts=\"1\" NumberOfLines=\"1\" "
                       "NumberOfPolys=\"1\"",
                       "<PointData Scalars=\"t\">"
@@ -268,8 +244,8 @@ TEST_F(VtkTest, ReadsGeneralPolyData) {
 
 TEST_F(VtkTest, TruncatedFileIsAnInputError) {
   write_vtp(path("mesh.vtp"), sample_surface());
-  const std::string text = read_text(path("mesh.vtp"));
-  write_text(path("truncated.vtp"), text.substr(0, text.size() / 2));
+  const std::string text = read_file(path("mesh.vtp"));
+  write_file(path("truncated.vtp"), text.substr(0, text.size() / 2));
   expect_input_error(path("truncated.vtp"), "not well-formed XML");
 }
 
@@ -278,41 +254,41 @@ TEST_F(VtkTest, MissingFileIsAnInputError) {
 }
 
 TEST_F(VtkTest, WrongPointCountIsAnInputError) {
-  write_text(path("bad.vtp"), polydata("NumberOfPoints=\"12\"", points(11)));
+  write_file(path("bad.vtp"), polydata("NumberOfPoints=\"12\"", points(11)));
   expect_input_error(path("bad.vtp"), "has 33 values, expected 36");
 }
 
 TEST_F(VtkTest, WrongCellCountIsAnInputError) {
-  write_text(path("bad.vtp"), polydata("NumberOfPoints=\"12\" NumberOfPolys=\"2\"",
+  write_file(path("bad.vtp"), polydata("NumberOfPoints=\"12\" NumberOfPolys=\"2\"",
                                        points(12) + cells("Polys", "0 1 2", "3")));
   expect_input_error(path("bad.vtp"), "<Polys><DataArray Name='offsets'> has 1 values, expected 2");
 }
 
 TEST_F(VtkTest, OutOfRangeIndexIsAnInputError) {
-  write_text(path("bad.vtp"), polydata("NumberOfPoints=\"12\" NumberOfPolys=\"2\"",
+  write_file(path("bad.vtp"), polydata("NumberOfPoints=\"12\" NumberOfPolys=\"2\"",
                                        points(12) + cells("Polys", "0 1 2 3 4 17", "3 6")));
   expect_input_error(path("bad.vtp"),
                      "<DataArray Name='connectivity'> index 17 out of range (0..11) at position 5");
 }
 
 TEST_F(VtkTest, QuadPolygonIsAnInputError) {
-  write_text(path("bad.vtp"), polydata("NumberOfPoints=\"12\" NumberOfPolys=\"2\"",
+  write_file(path("bad.vtp"), polydata("NumberOfPoints=\"12\" NumberOfPolys=\"2\"",
                                        points(12) + cells("Polys", "0 1 2 3 4 5 6", "3 7")));
   expect_input_error(path("bad.vtp"), "polygon 1 has 4 vertices");
 }
 
 TEST_F(VtkTest, BadOffsetsAreAnInputError) {
-  write_text(path("decreasing.vtp"),
+  write_file(path("decreasing.vtp"),
              polydata("NumberOfPoints=\"12\" NumberOfLines=\"2\"",
                       points(12) + cells("Lines", "0 1 2 3", "4 2")));
   expect_input_error(path("decreasing.vtp"), "offset 2 at position 1 is less than");
-  write_text(path("short.vtp"), polydata("NumberOfPoints=\"12\" NumberOfPolys=\"1\"",
+  write_file(path("short.vtp"), polydata("NumberOfPoints=\"12\" NumberOfPolys=\"1\"",
                                          points(12) + cells("Polys", "0 1 2 3", "3")));
   expect_input_error(path("short.vtp"), "ends at 3 but connectivity has 4 values");
 }
 
 TEST_F(VtkTest, WrongPointDataCountIsAnInputError) {
-  write_text(path("bad.vtp"),
+  write_file(path("bad.vtp"),
              polydata("NumberOfPoints=\"2\"",
                       "<PointData><DataArray type=\"Float64\" Name=\"v\" NumberOfComponents=\"3\" "
                       "format=\"ascii\">1 2 3 4 5</DataArray></PointData>" + points(2)));
@@ -320,12 +296,12 @@ TEST_F(VtkTest, WrongPointDataCountIsAnInputError) {
 }
 
 TEST_F(VtkTest, BadNumberIsAnInputError) {
-  write_text(path("bad.vtp"), polydata("NumberOfPoints=\"1\"",
+  write_file(path("bad.vtp"), polydata("NumberOfPoints=\"1\"",
                                        "<Points><DataArray type=\"Float64\" "
                                        "NumberOfComponents=\"3\" format=\"ascii\">1 2,5 3"
                                        "</DataArray></Points>"));
   expect_input_error(path("bad.vtp"), "value 1 '2,5' is not a number");
-  write_text(path("nan.vtp"), polydata("NumberOfPoints=\"1\"",
+  write_file(path("nan.vtp"), polydata("NumberOfPoints=\"1\"",
                                        "<Points><DataArray type=\"Float64\" "
                                        "NumberOfComponents=\"3\" format=\"ascii\">1 nan 3"
                                        "</DataArray></Points>"));
@@ -333,7 +309,7 @@ TEST_F(VtkTest, BadNumberIsAnInputError) {
 }
 
 TEST_F(VtkTest, BinaryDataIsAnInputError) {
-  write_text(path("bad.vtp"), polydata("NumberOfPoints=\"1\"",
+  write_file(path("bad.vtp"), polydata("NumberOfPoints=\"1\"",
                                        "<Points><DataArray type=\"Float64\" "
                                        "NumberOfComponents=\"3\" format=\"binary\">AAAA"
                                        "</DataArray></Points>"));
@@ -341,7 +317,7 @@ TEST_F(VtkTest, BinaryDataIsAnInputError) {
 }
 
 TEST_F(VtkTest, OtherDatasetIsAnInputError) {
-  write_text(path("grid.vtu"), "<VTKFile type=\"UnstructuredGrid\"><UnstructuredGrid/></VTKFile>");
+  write_file(path("grid.vtu"), "<VTKFile type=\"UnstructuredGrid\"><UnstructuredGrid/></VTKFile>");
   expect_input_error(path("grid.vtu"), "expected <VTKFile type=\"PolyData\">");
 }
 
@@ -352,7 +328,7 @@ TEST_F(VtkTest, PvdListsTheFramesInOrder) {
   write_pvd(path("series.pvd"), entries);
   EXPECT_EQ(files(), std::vector<std::string>{"series.pvd"});
 
-  const std::string text = read_text(path("series.pvd"));
+  const std::string text = read_file(path("series.pvd"));
   EXPECT_NE(text.find("<VTKFile type=\"Collection\" version=\"0.1\">"), std::string::npos);
   EXPECT_NE(text.find("<Collection>"), std::string::npos);
   const std::regex dataset(
