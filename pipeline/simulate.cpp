@@ -112,6 +112,33 @@ json parameters_json(const LoadedScene& scene, const sim::Model& m) {
           {"refine", scene.refine}};
 }
 
+// The largest magnitude each monitor reaches over the samples of a run (its sign kept).
+struct Extremes {
+  sim::Measures measures;
+  double kinetic_energy = 0, max_displacement = 0;
+  static void keep(double& extreme, double value) {
+    if (std::abs(value) > std::abs(extreme)) extreme = value;
+  }
+  void observe(const sim::Sample& s) {
+    const sim::Measures& m = s.measures;
+    keep(measures.delta_V_ml, m.delta_V_ml);
+    keep(measures.delta_V_percent, m.delta_V_percent);
+    keep(measures.delta_L_mm, m.delta_L_mm);
+    keep(measures.delta_H_mm, m.delta_H_mm);
+    keep(measures.delta_H_left_mm, m.delta_H_left_mm);
+    keep(measures.delta_H_right_mm, m.delta_H_right_mm);
+    keep(measures.delta_R_mm, m.delta_R_mm);
+    keep(kinetic_energy, s.kinetic_energy);
+    keep(max_displacement, s.max_displacement);
+  }
+  nlohmann::json json() const {
+    nlohmann::json j = measures_json(measures);
+    j["kinetic_energy"] = kinetic_energy;
+    j["max_displacement_mm"] = max_displacement;
+    return j;
+  }
+};
+
 // A folder removed when the run leaves simulate(), by return or by exception.
 struct PartialFolder {
   fs::path path;
@@ -171,11 +198,13 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
       max_rel_error[v] = std::max(max_rel_error[v], std::abs(now - target) / target);
     }
   };
+  Extremes peak;
   // Monitors, frames and the end-inspiration sample, at the steps that ask for them.
   auto record = [&](long k) {
     const bool row = csv.is_open() && (k % m.output.monitor_every == 0 || k == steps);
     if (row || k == ei_step || k == steps) {
       const sim::Sample s = sim::sample(m, state, baseline);
+      peak.observe(s);
       if (row) csv << csv_row(s) << '\n';
       if (k == ei_step) result.end_inspiration = s;
       if (k == steps) result.final = s;
@@ -235,6 +264,7 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
          {"measures", measures_json(result.end_inspiration.measures)},
          {"measures_final", measures_json(result.final.measures)},
          {"max_displacement_mm", result.final.max_displacement},
+         {"measures_extreme", peak.json()},
          {"parameters", parameters_json(scene, m)},
          {"notes", [&] { auto n = scene.notes; n.insert(n.end(), m.notes.begin(), m.notes.end()); return n; }()}};
   if (!stable) sum["error"] = result.status.message;
