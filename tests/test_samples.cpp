@@ -216,3 +216,33 @@ TEST(Cli, ConvertRepairsAndRoundTripsCanonicalPml) {
   ASSERT_EQ(run_phrenic("convert " PHRENIC_TEST_DATA "/camitk/human-trunk.pml " + pml.string(), (out / "p.log").string()), 0);
   EXPECT_EQ(read_file(pml.string()), read_file(PHRENIC_TEST_DATA "/camitk/human-trunk.pml"));
 }
+
+// A run that compiles but diverges while running: exit 1, one error line, only a summary.json
+// that says so, no frames and no partial folder, and no NaN anywhere.
+TEST(Cli, RuntimeDivergenceExitsOneAndLeavesOnlyTheSummary) {
+  const fs::path out = fresh_dir("phrenic-cli-diverge");
+  std::string text = read_file(PHRENIC_SAMPLES "/trunk-healthy.yaml");
+  // fling one dome particle 5 m upward within a second: far beyond twice the model's size
+  const std::string key = "boundaries:\n";
+  text.replace(text.find(key), key.size(),
+               key + "  fling: {where: {ids: [10]}, direction: [0, 1, 0], value: [[0, 0], [1, 5000]]}\n");
+  fs::copy_file(PHRENIC_SAMPLES "/human-trunk.pml", out / "human-trunk.pml");
+  std::ofstream(out / "fling.yaml") << text;
+  const fs::path result = out / "result";
+  fs::create_directories(result);
+  std::ofstream(result / "frame_000100.vtp") << "an old frame";   // from an earlier run
+  const std::string log = (out / "log.txt").string();
+  ASSERT_EQ(run_phrenic("simulate " + (out / "fling.yaml").string() + " --quiet --out " + result.string(), log), 1)
+      << read_file(log);
+  const std::string message = read_file(log);
+  EXPECT_NE(message.find("error: "), std::string::npos) << message;
+  EXPECT_NE(message.find("diverged"), std::string::npos) << message;
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(result)) names.push_back(e.path().filename().string());
+  EXPECT_EQ(names, std::vector<std::string>{"summary.json"});
+  const std::string summary_text = read_file((result / "summary.json").string());
+  EXPECT_EQ(summary_text.find("null"), std::string::npos) << "a NaN written as null";
+  const auto summary = nlohmann::json::parse(summary_text);
+  EXPECT_FALSE(summary["stable"].get<bool>());
+  EXPECT_NE(summary["error"].get<std::string>().find("diverged"), std::string::npos);
+}
