@@ -10,8 +10,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <string>
 #include <vector>
 
@@ -74,9 +72,12 @@ int main(int argc, char** argv) {
   const double before = peak_mb();
 
   auto t0 = std::chrono::steady_clock::now();
-  std::ifstream raw(path, std::ios::binary);
-  const std::vector<char> bytes((std::istreambuf_iterator<char>(raw)), std::istreambuf_iterator<char>());
+  std::vector<char> bytes(fs::file_size(path));
+  std::FILE* raw = std::fopen(path.c_str(), "rb");
+  const std::size_t got = raw ? std::fread(bytes.data(), 1, bytes.size(), raw) : 0;
+  if (raw) std::fclose(raw);
   const double raw_s = seconds_since(t0);
+  if (got != bytes.size()) return 1;
 
   t0 = std::chrono::steady_clock::now();
   const io::ReadResult read = io::read_surface(path.string());
