@@ -521,13 +521,7 @@ void add_volume_gradient(const Model& m, const Model::Volume& v, const std::vect
     plane_capped_gradient(x, v.triangles, m.measures.superior, v.top, scale, grad);
     return;
   }
-  const Vec3 o = reference_point(x, v.triangles);
-  for (const auto& t : v.triangles) {
-    const Vec3 a = x[t[0]] - o, b = x[t[1]] - o, c = x[t[2]] - o;
-    grad[t[0]] += (scale / 6) * b.cross(c);
-    grad[t[1]] += (scale / 6) * c.cross(a);
-    grad[t[2]] += (scale / 6) * a.cross(b);
-  }
+  volume_gradient(x, v.triangles, reference_point(x, v.triangles), grad, scale);
 }
 
 Model compile(const SceneSpec& spec) {

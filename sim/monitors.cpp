@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "sim/step.hpp"
 #include "sim/volume.hpp"
 
 namespace phrenic::sim {
@@ -59,10 +60,8 @@ Sample sample(const Model& m, const State& st, const MeasureBaseline& b) {
   Sample out;
   out.t = st.t;
   out.activation = m.activation.at(st.t);
-  for (int p = 0; p < m.n; ++p) {
-    out.kinetic_energy += 0.5 * m.mass[p] * st.v[p].squaredNorm();
-    out.max_displacement = std::max(out.max_displacement, (st.x[p] - m.rest[p]).norm());
-  }
+  out.kinetic_energy = kinetic_energy(m, st.v);
+  for (int p : m.active) out.max_displacement = std::max(out.max_displacement, (st.x[p] - m.rest[p]).norm());
   for (const auto& v : m.volumes) out.volumes.push_back(volume_of(m, v, st.x));
   const Shape s = shape_of(m, st.x);
   Measures& ms = out.measures;

@@ -73,11 +73,6 @@ void external_forces(const Model& m, const std::vector<Vec3>& x, double t, std::
   }
 }
 
-double kinetic_energy(const Model& m, const std::vector<Vec3>& v) {
-  double e = 0;
-  for (int p : m.active) e += 0.5 * m.mass[p] * v[p].squaredNorm();
-  return e;
-}
 
 }  // namespace
 
@@ -100,6 +95,12 @@ double internal_energy(const Model& m, const std::vector<Vec3>& x, double a) {
   }
   for (size_t f = 0; f < m.fibres.size(); ++f)
     e += 0.5 * a * m.fibres.scale[f] * m.fibres.k[f] * (x[m.fibres.ends[f][1]] - x[m.fibres.ends[f][0]]).squaredNorm();
+  return e;
+}
+
+double kinetic_energy(const Model& m, const std::vector<Vec3>& v) {
+  double e = 0;
+  for (int p : m.active) e += 0.5 * m.mass[p] * v[p].squaredNorm();
   return e;
 }
 

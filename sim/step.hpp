@@ -39,6 +39,9 @@ void apply_boundary_conditions(const Model& model, double t, std::vector<Vec3>& 
 bool project_volumes(const Model& model, double t, std::vector<Vec3>& x,
                      std::vector<Vec3>& scratch, std::string& why);
 
+// Σ ½ m |v|² (held particles do not move and count nothing).
+double kinetic_energy(const Model& model, const std::vector<Vec3>& v);
+
 // Advances the state by one time_step, in model.substeps substeps.
 Status step(const Model& model, State& state);
 

@@ -46,12 +46,13 @@ void plane_capped_gradient(const std::vector<Vec3>& x, const Triangles& tris, co
 }
 
 void volume_gradient(const std::vector<Vec3>& x, const Triangles& tris, const Vec3& o,
-                     std::vector<Vec3>& grad) {
+                     std::vector<Vec3>& grad, double scale) {
+  const double s = scale / 6;
   for (const auto& t : tris) {
     const Vec3 a = x[t[0]] - o, b = x[t[1]] - o, c = x[t[2]] - o;
-    grad[t[0]] += b.cross(c) / 6.0;
-    grad[t[1]] += c.cross(a) / 6.0;
-    grad[t[2]] += a.cross(b) / 6.0;
+    grad[t[0]] += s * b.cross(c);
+    grad[t[1]] += s * c.cross(a);
+    grad[t[2]] += s * a.cross(b);
   }
 }
 

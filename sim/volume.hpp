@@ -26,9 +26,9 @@ double plane_capped_volume(const std::vector<Vec3>& x, const Triangles& tris, co
 void plane_capped_gradient(const std::vector<Vec3>& x, const Triangles& tris, const Vec3& s,
                            double top, double scale, std::vector<Vec3>& grad);
 
-// ∂V/∂x_i accumulated into grad (sized like x, zeroed by the caller).
+// scale · ∂V/∂x_i accumulated into grad (sized like x, zeroed by the caller).
 void volume_gradient(const std::vector<Vec3>& x, const Triangles& tris, const Vec3& origin,
-                     std::vector<Vec3>& grad);
+                     std::vector<Vec3>& grad, double scale = 1);
 
 // Coefficients c[k] of V(P̂ + λ g) = c0 + c1 λ + c2 λ² + c3 λ³ for a direction field g.
 std::array<double, 4> volume_cubic(const std::vector<Vec3>& x, const std::vector<Vec3>& g,
