@@ -30,6 +30,8 @@ std::string extension(const std::string& path) {
 
 int run_simulate(const std::string& scene_path, const std::string& loads, const std::string& out_dir,
                  bool no_frames, bool quiet) {
+  if (!out_dir.empty() && fs::exists(out_dir) && !fs::is_directory(out_dir))
+    throw io::InputError("--out " + out_dir + ": exists and is not a folder");
   pipeline::LoadedScene scene;
   if (extension(scene_path) == ".pml") {
     std::string lml = loads;

@@ -435,11 +435,16 @@ void compile_boundaries(const SceneSpec& s, const Index& index, Model& m) {
     m.projection_weight[p] = largest > 0 ? Vec3(m.free_axes[p] * (m.inv_mass[p] / largest)) : Vec3::Zero();
 }
 
-void compile_measures(const SceneSpec& s, const Index& index, Model& m) {
+// The anatomical axes, as unit vectors: plane-capped volumes and the measures use them.
+void compile_axes(const SceneSpec& s, Model& m) {
   m.measures = s.measures;
   if (!(s.measures.superior.norm() > 0) || !(s.measures.left.norm() > 0)) fail("measures: axes must be non-zero");
   m.measures.superior.normalize();
   m.measures.left.normalize();
+}
+
+// The particles and the volume the paper's measures are taken on.
+void compile_measures(const SceneSpec& s, const Index& index, Model& m) {
   if (!s.measures.diaphragm.empty()) {
     Selection sel;
     sel.components = {s.measures.diaphragm};
@@ -547,8 +552,7 @@ Model compile(const SceneSpec& spec) {
   compile_boundaries(spec, index, m);
   compile_shape_memory(spec, m);
   compile_fibres(spec, index, m);
-  m.measures = spec.measures;
-  m.measures.superior = spec.measures.superior.normalized();
+  compile_axes(spec, m);
   compile_volumes(spec, index, m);
   compile_measures(spec, index, m);
   for (const auto& c : spec.geometry.components) {
