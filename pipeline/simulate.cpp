@@ -201,11 +201,12 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
   Extremes peak;
   // Monitors, frames and the end-inspiration sample, at the steps that ask for them.
   auto record = [&](long k) {
-    const bool row = csv.is_open() && (k % m.output.monitor_every == 0 || k == steps);
-    if (row || k == ei_step || k == steps) {
+    // the same samples with or without files, so that the extremes do not depend on --out
+    const bool row = k % m.output.monitor_every == 0 || k == steps;
+    if (row || k == ei_step) {
       const sim::Sample s = sim::sample(m, state, baseline);
       peak.observe(s);
-      if (row) csv << csv_row(s) << '\n';
+      if (row && csv.is_open()) csv << csv_row(s) << '\n';
       if (k == ei_step) result.end_inspiration = s;
       if (k == steps) result.final = s;
     }
