@@ -1,4 +1,5 @@
 #include "io/vtk.hpp"
+#include "io/xml_util.hpp"
 
 #include "io/errors.hpp"
 
@@ -29,21 +30,6 @@ namespace {
 
 // ---------------------------------------------------------------------------------------------
 // Writing
-
-std::string xml_escape(const std::string& text) {
-  std::string out;
-  for (char c : text) {
-    switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&apos;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
 
 std::string to_text(double value) {
   std::ostringstream out;
@@ -120,7 +106,7 @@ void check_writable(const std::string& path, const Surface& surface) {
 constexpr const char* kArrayIndent = "          ";
 
 void begin_array(std::ostream& out, const char* type, const std::string& name, int components) {
-  out << "        <DataArray type=\"" << type << "\" Name=\"" << xml_escape(name)
+  out << "        <DataArray type=\"" << type << "\" Name=\"" << xml::escaped(name)
       << "\" NumberOfComponents=\"" << components << "\" format=\"ascii\">\n";
 }
 
@@ -495,7 +481,7 @@ void write_pvd(const std::string& path, const std::vector<PvdEntry>& entries) {
         << "  <Collection>\n";
     for (const PvdEntry& entry : entries) {
       out << "    <DataSet timestep=\"" << entry.time << "\" group=\"\" part=\"0\" file=\""
-          << xml_escape(entry.file) << "\"/>\n";
+          << xml::escaped(entry.file) << "\"/>\n";
     }
     out << "  </Collection>\n"
         << "</VTKFile>\n";
