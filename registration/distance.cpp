@@ -1,0 +1,395 @@
+#include "registration/distance.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <atomic>
+#include <cassert>
+#include <cmath>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <thread>
+
+namespace phrenic::registration {
+
+namespace {
+
+using Eigen::Vector3d;
+
+// A triangle is "thin" when its area is tiny against its longest edge (sin of its largest angle
+// below about 1e-3, or zero area): the region tests of the fast path lose accuracy there.
+bool is_thin(const Vector3d& a, const Vector3d& b, const Vector3d& c) {
+  const double l2 = std::max({(b - a).squaredNorm(), (c - b).squaredNorm(), (a - c).squaredNorm()});
+  return (b - a).cross(c - a).squaredNorm() <= 1e-6 * l2 * l2;
+}
+
+// The point of segment [a, b] closest to p (a zero-length segment is its point).
+// `at_a`, `at_b`, `inside` are the features reported for the three outcomes.
+TrianglePoint closest_on_segment(const Vector3d& p, const Vector3d& a, const Vector3d& b, Feature at_a,
+                                 Feature at_b, Feature inside) {
+  const Vector3d ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double t = len2 > 0 ? (p - a).dot(ab) / len2 : 0.0;
+  if (t <= 0) return {a, at_a};
+  if (t >= 1) return {b, at_b};
+  return {a + t * ab, inside};
+}
+
+// The robust path, for thin triangles: the best of the three edges and, when p projects inside
+// the triangle, the projection. Any misjudged "inside" near an edge is covered by that edge.
+TrianglePoint closest_on_thin_triangle(const Vector3d& p, const Vector3d& a, const Vector3d& b,
+                                       const Vector3d& c) {
+  TrianglePoint best = closest_on_segment(p, a, b, Feature::VertexA, Feature::VertexB, Feature::EdgeAB);
+  double best_d2 = (p - best.point).squaredNorm();
+  const auto consider = [&](const TrianglePoint& candidate) {
+    const double d2 = (p - candidate.point).squaredNorm();
+    if (d2 < best_d2) best = candidate, best_d2 = d2;
+  };
+  consider(closest_on_segment(p, b, c, Feature::VertexB, Feature::VertexC, Feature::EdgeBC));
+  consider(closest_on_segment(p, c, a, Feature::VertexC, Feature::VertexA, Feature::EdgeCA));
+  const Vector3d n = (b - a).cross(c - a);
+  const double n2 = n.squaredNorm();
+  if (n2 > 0) {
+    const Vector3d q = p - ((p - a).dot(n) / n2) * n;
+    const bool inside = (b - a).cross(q - a).dot(n) >= 0 && (c - b).cross(q - b).dot(n) >= 0 &&
+                        (a - c).cross(q - c).dot(n) >= 0;
+    if (inside) consider({q, Feature::Face});
+  }
+  return best;
+}
+
+// The fast path (Ericson, Real-Time Collision Detection §5.1.5): classify p into the Voronoi
+// region of a vertex, an edge or the face by dot products, then project.
+TrianglePoint closest_on_fat_triangle(const Vector3d& p, const Vector3d& a, const Vector3d& b,
+                                      const Vector3d& c) {
+  const Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return {a, Feature::VertexA};
+  const Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return {b, Feature::VertexB};
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return {a + (d1 / (d1 - d3)) * ab, Feature::EdgeAB};
+  const Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return {c, Feature::VertexC};
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return {a + (d2 / (d2 - d6)) * ac, Feature::EdgeCA};
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0)
+    return {b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b), Feature::EdgeBC};
+  const double inv = 1.0 / (va + vb + vc);
+  return {a + ab * (vb * inv) + ac * (vc * inv), Feature::Face};
+}
+
+// Squared distance from p to the box [lo, hi] (0 inside).
+inline double box_distance2(const double lo[3], const double hi[3], const Vector3d& p) {
+  double d2 = 0;
+  for (int k = 0; k < 3; ++k) {
+    const double below = lo[k] - p[k], above = p[k] - hi[k];
+    const double d = std::max({below, above, 0.0});
+    d2 += d * d;
+  }
+  return d2;
+}
+
+// The edge (as a vertex pair, smaller first) of each triangle side, and the side's direction.
+std::uint64_t edge_key(int u, int v) {
+  const auto lo = std::uint64_t(std::min(u, v)), hi = std::uint64_t(std::max(u, v));
+  return (lo << 32) | hi;
+}
+
+int edge_of_feature(Feature f) {
+  return f == Feature::EdgeAB ? 0 : f == Feature::EdgeBC ? 1 : 2;
+}
+
+int corner_of_feature(Feature f) {
+  return f == Feature::VertexA ? 0 : f == Feature::VertexB ? 1 : 2;
+}
+
+bool is_vertex(Feature f) {
+  return f == Feature::VertexA || f == Feature::VertexB || f == Feature::VertexC;
+}
+
+// Spreads the low 21 bits of x to every third bit (for a 63-bit Morton code).
+std::uint64_t spread_bits(std::uint64_t x) {
+  x &= 0x1fffff;
+  x = (x | x << 32) & 0x1f00000000ffffULL;
+  x = (x | x << 16) & 0x1f0000ff0000ffULL;
+  x = (x | x << 8) & 0x100f00f00f00f00fULL;
+  x = (x | x << 4) & 0x10c30c30c30c30c3ULL;
+  x = (x | x << 2) & 0x1249249249249249ULL;
+  return x;
+}
+
+// The points' indices in Morton (Z-curve) order: neighbours in the list are neighbours in space,
+// so consecutive queries walk the same part of the hierarchy (from cache, not from memory).
+std::vector<int> morton_order(const std::vector<Vector3d>& points) {
+  Eigen::AlignedBox3d box;
+  for (const auto& p : points)
+    if (p.allFinite()) box.extend(p);
+  const Vector3d lo = box.isEmpty() ? Vector3d::Zero() : box.min();
+  const double extent = box.isEmpty() ? 1.0 : std::max(box.sizes().maxCoeff(), 1e-300);
+  const double scale = double((1 << 21) - 1) / extent;
+  std::vector<std::pair<std::uint64_t, int>> keyed(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    std::uint64_t key = 0;
+    if (points[i].allFinite())
+      for (int k = 0; k < 3; ++k) key |= spread_bits(std::uint64_t((points[i][k] - lo[k]) * scale)) << k;
+    keyed[i] = {key, int(i)};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<int> order(points.size());
+  for (std::size_t i = 0; i < points.size(); ++i) order[i] = keyed[i].second;
+  return order;
+}
+
+}  // namespace
+
+TrianglePoint closest_point_on_triangle(const Vector3d& p, const Vector3d& a, const Vector3d& b,
+                                        const Vector3d& c) {
+  return is_thin(a, b, c) ? closest_on_thin_triangle(p, a, b, c) : closest_on_fat_triangle(p, a, b, c);
+}
+
+SurfaceDistance::SurfaceDistance(const io::Surface& surface) {
+  if (surface.triangles.empty()) throw std::invalid_argument("distance: the surface has no triangles");
+  const int nv = int(surface.vertices.size());
+  for (int i = 0; i < nv; ++i)
+    if (!surface.vertices[i].allFinite())
+      throw std::invalid_argument("distance: vertex " + std::to_string(i) + " is not finite");
+  for (std::size_t t = 0; t < surface.triangles.size(); ++t)
+    for (int v : surface.triangles[t])
+      if (v < 0 || v >= nv)
+        throw std::invalid_argument("distance: triangle " + std::to_string(t) + " names vertex " +
+                                    std::to_string(v) + " of " + std::to_string(nv));
+
+  const int nt = int(surface.triangles.size());
+  corners_ = surface.triangles;
+  std::vector<int> order(nt);
+  std::vector<Vector3d> centroids(nt);
+  for (int t = 0; t < nt; ++t) {
+    order[t] = t;
+    const auto& f = surface.triangles[t];
+    centroids[t] = (surface.vertices[f[0]] + surface.vertices[f[1]] + surface.vertices[f[2]]) / 3;
+  }
+  // Leaves are appended to triangles_ in depth-first order, so a leaf's triangles are contiguous.
+  triangles_.reserve(nt);
+  nodes_.reserve(std::max(1, nt / kLeafSize));
+  build(surface.vertices, order, centroids, 0, nt);
+  leaf_slot_.assign(nt, -1);
+  for (int s = 0; s < nt; ++s) leaf_slot_[triangles_[s].index] = s;
+  compute_pseudo_normals(surface);
+}
+
+// Makes the node for triangles order[begin, end) and returns its index: the range is split at
+// the median centroid along its longest extent (a single triangle is both children).
+int SurfaceDistance::build(const std::vector<Vector3d>& vertices, std::vector<int>& order,
+                           const std::vector<Vector3d>& centroids, int begin, int end) {
+  const int index = int(nodes_.size());
+  nodes_.emplace_back();
+  const int mid = end - begin >= 2 ? begin + (end - begin) / 2 : end;
+  if (end - begin >= 2) {
+    Eigen::AlignedBox3d extent;
+    for (int i = begin; i < end; ++i) extent.extend(centroids[order[i]]);
+    int axis = 0;
+    extent.sizes().maxCoeff(&axis);
+    std::nth_element(order.begin() + begin, order.begin() + mid, order.begin() + end,
+                     [&](int s, int t) { return centroids[s][axis] < centroids[t][axis]; });
+  }
+  const int ranges[2][2] = {{begin, mid}, {end - begin >= 2 ? mid : begin, end}};
+  for (int side = 0; side < 2; ++side) {
+    const int b = ranges[side][0], e = ranges[side][1];
+    Eigen::AlignedBox3d box;
+    for (int i = b; i < e; ++i)
+      for (int v : corners_[order[i]]) box.extend(vertices[v]);
+    int child = 0, count = 0;
+    if (e - b <= kLeafSize) {
+      child = int(triangles_.size());
+      count = e - b;
+      for (int i = b; i < e; ++i) {
+        const auto& f = corners_[order[i]];
+        const Vector3d &pa = vertices[f[0]], &pb = vertices[f[1]], &pc = vertices[f[2]];
+        const bool thin = is_thin(pa, pb, pc);
+        const Vector3d normal = thin ? Vector3d::Zero() : Vector3d((pb - pa).cross(pc - pa).normalized());
+        triangles_.push_back({pa, pb, pc, normal, normal.dot(pa), order[i], thin});
+      }
+    } else {
+      child = build(vertices, order, centroids, b, e);
+    }
+    Node& node = nodes_[index];  // build() may have grown nodes_
+    node.child[side] = child;
+    node.count[side] = count;
+    for (int k = 0; k < 3; ++k) node.lo[side][k] = box.min()[k], node.hi[side][k] = box.max()[k];
+  }
+  return index;
+}
+
+// Pseudo-normals (Bærentzen & Aanæs 2005): the sign of (p − q)·N at the closest point q is right
+// for every feature when N is the face normal on a face, the sum of the two face normals on an
+// edge and the angle-weighted sum of face normals at a vertex.
+void SurfaceDistance::compute_pseudo_normals(const io::Surface& surface) {
+  const int nt = int(corners_.size()), nv = int(surface.vertices.size());
+  face_normal_.assign(nt, Vector3d::Zero());
+  vertex_normal_.assign(nv, Vector3d::Zero());
+  for (int t = 0; t < nt; ++t) {
+    const auto& f = corners_[t];
+    const Vector3d n = (surface.vertices[f[1]] - surface.vertices[f[0]]).cross(surface.vertices[f[2]] - surface.vertices[f[0]]);
+    const double len = n.norm();
+    if (!(len > 0)) continue;  // zero area: no normal, no weight
+    face_normal_[t] = n / len;
+    for (int k = 0; k < 3; ++k) {
+      const Vector3d u = surface.vertices[f[(k + 1) % 3]] - surface.vertices[f[k]];
+      const Vector3d w = surface.vertices[f[(k + 2) % 3]] - surface.vertices[f[k]];
+      vertex_normal_[f[k]] += std::atan2(u.cross(w).norm(), u.dot(w)) * face_normal_[t];
+    }
+  }
+
+  // Edges: sort the triangle sides by vertex pair; a run of equal keys is one edge.
+  struct Side {
+    std::uint64_t key;
+    int triangle, side;
+    bool forward;  // runs from the smaller vertex index to the larger
+  };
+  std::vector<Side> sides;
+  sides.reserve(3 * std::size_t(nt));
+  for (int t = 0; t < nt; ++t)
+    for (int k = 0; k < 3; ++k) {
+      const int u = corners_[t][k], v = corners_[t][(k + 1) % 3];
+      sides.push_back({edge_key(u, v), t, k, u < v});
+    }
+  std::sort(sides.begin(), sides.end(), [](const Side& x, const Side& y) {
+    return x.key != y.key ? x.key < y.key : x.triangle != y.triangle ? x.triangle < y.triangle : x.side < y.side;
+  });
+  edge_normal_.assign(nt, {Vector3d::Zero(), Vector3d::Zero(), Vector3d::Zero()});
+  edge_on_boundary_.assign(nt, {false, false, false});
+  vertex_on_boundary_.assign(nv, false);
+  bool consistent = true;
+  for (std::size_t i = 0; i < sides.size();) {
+    std::size_t j = i;
+    Vector3d sum = Vector3d::Zero();
+    while (j < sides.size() && sides[j].key == sides[i].key) sum += face_normal_[sides[j++].triangle];
+    const std::size_t count = j - i;
+    if (count > 2) consistent = false;                                       // non-manifold edge
+    if (count == 2 && sides[i].forward == sides[i + 1].forward) consistent = false;  // flipped neighbour
+    for (std::size_t s = i; s < j; ++s) {
+      edge_normal_[sides[s].triangle][sides[s].side] = sum;
+      edge_on_boundary_[sides[s].triangle][sides[s].side] = count == 1;
+    }
+    if (count == 1) {
+      const auto& f = corners_[sides[i].triangle];
+      vertex_on_boundary_[f[sides[i].side]] = true;
+      vertex_on_boundary_[f[(sides[i].side + 1) % 3]] = true;
+    }
+    i = j;
+  }
+  signed_available_ = consistent;
+}
+
+// Tests the triangle in leaf slot `slot` against the best answer so far.
+inline void SurfaceDistance::test_triangle(int slot, const Vector3d& p, Closest& best, double& best_d2) const {
+  const Triangle& t = triangles_[slot];
+  const double plane = t.normal.dot(p) - t.offset;  // the distance to the plane is a lower bound
+  if (plane * plane >= best_d2) return;
+  const TrianglePoint q = t.thin ? closest_on_thin_triangle(p, t.a, t.b, t.c) : closest_on_fat_triangle(p, t.a, t.b, t.c);
+  const double d2 = (p - q.point).squaredNorm();
+  if (d2 < best_d2) {
+    best_d2 = d2;
+    best.point = q.point;
+    best.feature = q.feature;
+    best.triangle = t.index;
+  }
+}
+
+// Depth-first descent, nearer child first; a subtree whose box is no nearer than the best
+// answer so far is skipped (pruning only: the answer is exact).
+void SurfaceDistance::search(const Vector3d& p, Closest& best, double& best_d2) const {
+  struct Entry {
+    double d2;
+    int child, count;
+  };
+  Entry stack[128];
+  int top = 0;
+  stack[top++] = {0.0, 0, 0};
+  while (top > 0) {
+    const Entry e = stack[--top];
+    if (e.d2 >= best_d2) continue;
+    if (e.count > 0) {
+      for (int s = e.child; s < e.child + e.count; ++s) test_triangle(s, p, best, best_d2);
+      continue;
+    }
+    const Node& n = nodes_[e.child];
+    const double d0 = box_distance2(n.lo[0], n.hi[0], p), d1 = box_distance2(n.lo[1], n.hi[1], p);
+    const int near = d1 < d0 ? 1 : 0, far = 1 - near;
+    const double dn = near ? d1 : d0, df = near ? d0 : d1;
+    assert(top + 2 <= 128);
+    if (df < best_d2) stack[top++] = {df, n.child[far], n.count[far]};
+    if (dn < best_d2) stack[top++] = {dn, n.child[near], n.count[near]};
+  }
+}
+
+// Distance, sign and boundary flag of the answer found.
+void SurfaceDistance::finish(const Vector3d& p, Closest& best) const {
+  if (best.triangle < 0) return;  // a non-finite query point
+  best.distance = (p - best.point).norm();
+  const auto& f = corners_[best.triangle];
+  if (best.feature == Feature::Face) {
+    best.on_boundary = false;
+  } else if (is_vertex(best.feature)) {
+    best.on_boundary = vertex_on_boundary_[f[corner_of_feature(best.feature)]];
+  } else {
+    best.on_boundary = edge_on_boundary_[best.triangle][edge_of_feature(best.feature)];
+  }
+  if (!signed_available_) return;
+  const Vector3d& normal = best.feature == Feature::Face ? face_normal_[best.triangle]
+                           : is_vertex(best.feature)     ? vertex_normal_[f[corner_of_feature(best.feature)]]
+                                                         : edge_normal_[best.triangle][edge_of_feature(best.feature)];
+  best.signed_distance = (p - best.point).dot(normal) < 0 ? -best.distance : best.distance;
+}
+
+Closest SurfaceDistance::closest(const Vector3d& p) const {
+  Closest best;
+  double best_d2 = std::numeric_limits<double>::infinity();
+  search(p, best, best_d2);
+  finish(p, best);
+  return best;
+}
+
+Closest SurfaceDistance::closest(const Vector3d& p, int hint_triangle) const {
+  Closest best;
+  double best_d2 = std::numeric_limits<double>::infinity();
+  if (hint_triangle >= 0 && hint_triangle < int(leaf_slot_.size()))
+    test_triangle(leaf_slot_[hint_triangle], p, best, best_d2);
+  search(p, best, best_d2);
+  finish(p, best);
+  return best;
+}
+
+std::vector<Closest> SurfaceDistance::closest_all(const std::vector<Vector3d>& points, int threads,
+                                                  const std::vector<int>& hints) const {
+  if (!hints.empty() && hints.size() != points.size())
+    throw std::invalid_argument("distance: " + std::to_string(hints.size()) + " hints for " +
+                                std::to_string(points.size()) + " points");
+  std::vector<Closest> out(points.size());
+  const std::vector<int> order = morton_order(points);
+  const auto answer = [&](std::size_t k) {
+    const int i = order[k];
+    out[i] = hints.empty() ? closest(points[i]) : closest(points[i], hints[i]);
+  };
+  if (threads <= 0) threads = int(std::max(1u, std::thread::hardware_concurrency()));
+  constexpr std::size_t kChunk = 1024;
+  const std::size_t chunks = (points.size() + kChunk - 1) / kChunk;
+  threads = int(std::min<std::size_t>(std::size_t(threads), std::max<std::size_t>(1, chunks)));
+  // Workers take chunks from a shared counter; each point's answer depends on that point only.
+  std::atomic<std::size_t> next{0};
+  const auto work = [&] {
+    for (std::size_t c; (c = next.fetch_add(1)) < chunks;)
+      for (std::size_t i = c * kChunk; i < std::min(points.size(), (c + 1) * kChunk); ++i) answer(i);
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  return out;
+}
+
+}  // namespace phrenic::registration
