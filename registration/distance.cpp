@@ -83,14 +83,12 @@ TrianglePoint closest_on_fat_triangle(const Vector3d& p, const Vector3d& a, cons
 }
 
 // Squared distance from p to the box [lo, hi] (0 inside).
-inline double box_distance2(const double lo[3], const double hi[3], const Vector3d& p) {
-  double d2 = 0;
-  for (int k = 0; k < 3; ++k) {
-    const double below = lo[k] - p[k], above = p[k] - hi[k];
-    const double d = std::max({below, above, 0.0});
-    d2 += d * d;
-  }
-  return d2;
+inline double box_distance2(const float lo[3], const float hi[3], const Vector3d& p) {
+  // At most one of the two gaps is positive on each axis.
+  const double dx = std::max(lo[0] - p[0], 0.0) + std::max(p[0] - hi[0], 0.0);
+  const double dy = std::max(lo[1] - p[1], 0.0) + std::max(p[1] - hi[1], 0.0);
+  const double dz = std::max(lo[2] - p[2], 0.0) + std::max(p[2] - hi[2], 0.0);
+  return dx * dx + dy * dy + dz * dz;
 }
 
 // The edge (as a vertex pair, smaller first) of each triangle side, and the side's direction.
@@ -111,36 +109,58 @@ bool is_vertex(Feature f) {
   return f == Feature::VertexA || f == Feature::VertexB || f == Feature::VertexC;
 }
 
-// Spreads the low 21 bits of x to every third bit (for a 63-bit Morton code).
-std::uint64_t spread_bits(std::uint64_t x) {
-  x &= 0x1fffff;
-  x = (x | x << 32) & 0x1f00000000ffffULL;
-  x = (x | x << 16) & 0x1f0000ff0000ffULL;
-  x = (x | x << 8) & 0x100f00f00f00f00fULL;
-  x = (x | x << 4) & 0x10c30c30c30c30c3ULL;
-  x = (x | x << 2) & 0x1249249249249249ULL;
+// The largest float ≤ x and the smallest float ≥ x (box corners rounded outwards).
+float float_below(double x) {
+  const float f = float(x);
+  return double(f) > x ? std::nextafter(f, -std::numeric_limits<float>::infinity()) : f;
+}
+float float_above(double x) {
+  const float f = float(x);
+  return double(f) < x ? std::nextafter(f, std::numeric_limits<float>::infinity()) : f;
+}
+
+// Spreads the low 10 bits of x to every third bit (for a 30-bit Morton code).
+std::uint32_t spread_bits(std::uint32_t x) {
+  x &= 0x3ff;
+  x = (x | x << 16) & 0x030000ff;
+  x = (x | x << 8) & 0x0300f00f;
+  x = (x | x << 4) & 0x030c30c3;
+  x = (x | x << 2) & 0x09249249;
   return x;
 }
 
-// The points' indices in Morton (Z-curve) order: neighbours in the list are neighbours in space,
-// so consecutive queries walk the same part of the hierarchy (from cache, not from memory).
+// The points' indices in Morton (Z-curve) order on a 1024³ grid over their box: neighbours in
+// the list are neighbours in space, so consecutive queries walk the same part of the hierarchy
+// (from cache, not from memory). Sorted by a three-pass radix sort on the 30-bit codes.
 std::vector<int> morton_order(const std::vector<Vector3d>& points) {
   Eigen::AlignedBox3d box;
   for (const auto& p : points)
     if (p.allFinite()) box.extend(p);
   const Vector3d lo = box.isEmpty() ? Vector3d::Zero() : box.min();
   const double extent = box.isEmpty() ? 1.0 : std::max(box.sizes().maxCoeff(), 1e-300);
-  const double scale = double((1 << 21) - 1) / extent;
-  std::vector<std::pair<std::uint64_t, int>> keyed(points.size());
-  for (std::size_t i = 0; i < points.size(); ++i) {
-    std::uint64_t key = 0;
+  const double scale = 1023.0 / extent;
+  const std::size_t n = points.size();
+  std::vector<std::uint32_t> key(n), key_next(n);
+  std::vector<int> order(n), order_next(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t code = 0;
     if (points[i].allFinite())
-      for (int k = 0; k < 3; ++k) key |= spread_bits(std::uint64_t((points[i][k] - lo[k]) * scale)) << k;
-    keyed[i] = {key, int(i)};
+      for (int k = 0; k < 3; ++k) code |= spread_bits(std::uint32_t((points[i][k] - lo[k]) * scale)) << k;
+    key[i] = code;
+    order[i] = int(i);
   }
-  std::sort(keyed.begin(), keyed.end());
-  std::vector<int> order(points.size());
-  for (std::size_t i = 0; i < points.size(); ++i) order[i] = keyed[i].second;
+  for (int shift = 0; shift < 30; shift += 10) {
+    std::vector<std::size_t> start(1025, 0);
+    for (std::size_t i = 0; i < n; ++i) ++start[((key[i] >> shift) & 0x3ff) + 1];
+    for (int b = 0; b < 1024; ++b) start[b + 1] += start[b];
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::size_t at = start[(key[i] >> shift) & 0x3ff]++;
+      key_next[at] = key[i];
+      order_next[at] = order[i];
+    }
+    key.swap(key_next);
+    order.swap(order_next);
+  }
   return order;
 }
 
@@ -211,7 +231,10 @@ int SurfaceDistance::build(const std::vector<Vector3d>& vertices, std::vector<in
         const Vector3d &pa = vertices[f[0]], &pb = vertices[f[1]], &pc = vertices[f[2]];
         const bool thin = is_thin(pa, pb, pc);
         const Vector3d normal = thin ? Vector3d::Zero() : Vector3d((pb - pa).cross(pc - pa).normalized());
-        triangles_.push_back({pa, pb, pc, normal, normal.dot(pa), order[i], thin});
+        const Vector3d centroid = (pa + pb + pc) / 3;
+        const double radius = std::sqrt(std::max({(pa - centroid).squaredNorm(), (pb - centroid).squaredNorm(),
+                                                  (pc - centroid).squaredNorm()}));
+        triangles_.push_back({pa, pb, pc, normal, centroid, normal.dot(centroid), radius, order[i], thin});
       }
     } else {
       child = build(vertices, order, centroids, b, e);
@@ -219,7 +242,10 @@ int SurfaceDistance::build(const std::vector<Vector3d>& vertices, std::vector<in
     Node& node = nodes_[index];  // build() may have grown nodes_
     node.child[side] = child;
     node.count[side] = count;
-    for (int k = 0; k < 3; ++k) node.lo[side][k] = box.min()[k], node.hi[side][k] = box.max()[k];
+    for (int k = 0; k < 3; ++k) {
+      node.lo[side][k] = float_below(box.min()[k]);
+      node.hi[side][k] = float_above(box.max()[k]);
+    }
   }
   return index;
 }
@@ -288,8 +314,13 @@ void SurfaceDistance::compute_pseudo_normals(const io::Surface& surface) {
 // Tests the triangle in leaf slot `slot` against the best answer so far.
 inline void SurfaceDistance::test_triangle(int slot, const Vector3d& p, Closest& best, double& best_d2) const {
   const Triangle& t = triangles_[slot];
-  const double plane = t.normal.dot(p) - t.offset;  // the distance to the plane is a lower bound
-  if (plane * plane >= best_d2) return;
+  if (!t.thin) {
+    const double h = t.normal.dot(p) - t.offset;
+    const double rest = best_d2 - h * h;
+    if (rest <= 0) return;
+    const double r = std::sqrt(std::max((p - t.centroid).squaredNorm() - h * h, 0.0)) - t.radius;
+    if (r > 0 && r * r >= rest) return;
+  }
   const TrianglePoint q = t.thin ? closest_on_thin_triangle(p, t.a, t.b, t.c) : closest_on_fat_triangle(p, t.a, t.b, t.c);
   const double d2 = (p - q.point).squaredNorm();
   if (d2 < best_d2) {

@@ -63,17 +63,24 @@ class SurfaceDistance {
   int triangle_count() const { return int(triangles_.size()); }
 
  private:
-  // A node stores both children's boxes, so one fetch decides which child to visit first.
-  // child[i] indexes nodes_ when count[i] == 0, else it is the first of count[i] leaf triangles.
+  // A node stores both children's boxes, so one fetch (one 64-byte cache line) decides which
+  // child to visit first. The boxes are floats rounded outwards: they still contain their
+  // triangles, so pruning stays exact. child[i] indexes nodes_ when count[i] == 0, else it is
+  // the first of count[i] leaf triangles.
   struct Node {
-    double lo[2][3], hi[2][3];
+    float lo[2][3], hi[2][3];
     int child[2];
     int count[2];
   };
   struct Triangle {
     Eigen::Vector3d a, b, c;
-    Eigen::Vector3d normal;           // unit; zero for a thin triangle
-    double offset;                    // normal · a: |normal · p − offset| bounds the distance below
+    // Lower bound of the distance, before the exact test: with h = normal · p − offset (the
+    // height above the plane) and r the distance of p's projection from the centroid,
+    // distance² ≥ h² + max(0, r − radius)². Zero normal (thin triangle): no bound.
+    Eigen::Vector3d normal;           // unit
+    Eigen::Vector3d centroid;
+    double offset;                    // normal · centroid
+    double radius;                    // of the centroid's circle through the farthest corner
     int index;                        // in the surface
     bool thin;                        // needle or zero area: the robust (slower) closest point
   };
