@@ -1,0 +1,967 @@
+#include "pipeline/register.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <set>
+#include <sstream>
+#include <unistd.h>
+
+#include "io/errors.hpp"
+#include "io/lml.hpp"
+#include "io/surface_io.hpp"
+#include "io/vtk.hpp"
+#include "pipeline/files.hpp"
+#include "pipeline/mesh_stage.hpp"
+#include "pipeline/pml_geometry.hpp"
+#include "registration/distance.hpp"
+#include "sim/geometry.hpp"
+#include "sim/model.hpp"
+
+namespace phrenic::pipeline {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using Eigen::Vector3d;
+using Tri = std::array<int, 3>;
+
+namespace {
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+std::string lower(std::string s) {
+  for (auto& c : s) c = char(std::tolower(static_cast<unsigned char>(c)));
+  return s;
+}
+
+std::string fmt(double x) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.4g", x);
+  return buffer;
+}
+
+registration::AnatomicalAxes axes_from_code(const std::string& code, const std::string& option) {
+  try {
+    return registration::parse_axes(code);
+  } catch (const std::invalid_argument& e) {
+    throw io::InputError(option + ": " + e.what());
+  }
+}
+
+// ---- geometry of triangle lists --------------------------------------------------------------
+
+double triangle_area(const std::vector<Vector3d>& x, const Tri& t) {
+  return 0.5 * (x[t[1]] - x[t[0]]).cross(x[t[2]] - x[t[0]]).norm();
+}
+
+double total_area(const std::vector<Vector3d>& x, const std::vector<Tri>& tris) {
+  double a = 0;
+  for (const auto& t : tris) a += triangle_area(x, t);
+  return a;
+}
+
+// The largest extent of the points the triangles use.
+double extent(const std::vector<Vector3d>& x, const std::vector<Tri>& tris) {
+  Vector3d lo = Vector3d::Constant(1e300), hi = Vector3d::Constant(-1e300);
+  for (const auto& t : tris)
+    for (int p : t) {
+      lo = lo.cwiseMin(x[p]);
+      hi = hi.cwiseMax(x[p]);
+    }
+  return tris.empty() ? 0 : (hi - lo).maxCoeff();
+}
+
+// Signed volume enclosed by closed triangles (divergence theorem about their centroid).
+double enclosed_volume(const std::vector<Vector3d>& x, const std::vector<Tri>& tris) {
+  Vector3d o = Vector3d::Zero();
+  for (const auto& t : tris) o += x[t[0]] + x[t[1]] + x[t[2]];
+  o /= 3.0 * double(std::max<size_t>(tris.size(), 1));
+  double six_v = 0;
+  for (const auto& t : tris) six_v += (x[t[0]] - o).dot((x[t[1]] - o).cross(x[t[2]] - o));
+  return six_v / 6;
+}
+
+bool closes(const std::vector<Tri>& tris) {
+  if (tris.empty()) return false;
+  for (const auto& [edge, count] : sim::edge_counts(tris))
+    if (count != 2) return false;
+  return true;
+}
+
+// 4√3·area / Σ edge²: 1 for an equilateral triangle, 0 for a degenerate one.
+double triangle_quality(const std::vector<Vector3d>& x, const Tri& t) {
+  const double e2 = (x[t[1]] - x[t[0]]).squaredNorm() + (x[t[2]] - x[t[1]]).squaredNorm() +
+                    (x[t[0]] - x[t[2]]).squaredNorm();
+  return e2 > 0 ? 4 * std::sqrt(3.0) * triangle_area(x, t) / e2 : 0;
+}
+
+// The sub-surface made of `tris` (indices into x), renumbered; `vertices` receives the original
+// index of each new vertex, increasing.
+io::Surface sub_surface(const std::vector<Vector3d>& x, const std::vector<Tri>& tris, std::vector<int>* vertices) {
+  std::set<int> used;
+  for (const auto& t : tris) used.insert(t.begin(), t.end());
+  std::map<int, int> local;
+  io::Surface s;
+  for (int p : used) {
+    local[p] = int(s.vertices.size());
+    s.vertices.push_back(x[p]);
+  }
+  for (const auto& t : tris) s.triangles.push_back({local[t[0]], local[t[1]], local[t[2]]});
+  if (vertices) vertices->assign(used.begin(), used.end());
+  return s;
+}
+
+// ---- templates -------------------------------------------------------------------------------
+
+std::vector<Tri> sorted_key(std::vector<Tri> tris) {
+  for (auto& t : tris) std::sort(t.begin(), t.end());
+  std::sort(tris.begin(), tris.end());
+  return tris;
+}
+
+// The triangles of a component: its own, or (a node list such as CamiTK's) every triangle of
+// `all` whose three particles belong to it.
+std::vector<Tri> component_triangles(const sim::GeometrySpec::Component& c, const std::vector<Tri>& all) {
+  std::vector<Tri> tris = c.triangles;
+  sim::drop_degenerate_and_duplicate(tris);
+  if (!tris.empty()) return tris;
+  const std::set<int> members(c.particles.begin(), c.particles.end());
+  for (const auto& t : all)
+    if (members.count(t[0]) && members.count(t[1]) && members.count(t[2])) tris.push_back(t);
+  return tris;
+}
+
+std::string component_list(const sim::GeometrySpec& g) {
+  std::string names;
+  for (const auto& c : g.components) names += (names.empty() ? "'" : ", '") + c.name + "'";
+  return names;
+}
+
+// Which component is the diaphragm: the one named, or among those whose name contains
+// "diaphragm" (any case) and that have triangles, the largest, when every other one is part of it.
+const sim::GeometrySpec::Component& find_diaphragm(const sim::GeometrySpec& g, const std::vector<Tri>& all,
+                                                   const std::string& requested, const std::string& origin,
+                                                   const std::string& how) {
+  if (!requested.empty()) {
+    for (const auto& c : g.components)
+      if (c.name == requested) {
+        if (component_triangles(c, all).empty())
+          throw io::InputError(origin + ": " + how + " '" + requested + "' has no triangles (the diaphragm must be a surface)");
+        return c;
+      }
+    throw io::InputError(origin + ": " + how + " '" + requested + "': no such component (components: " + component_list(g) + ")");
+  }
+  std::vector<const sim::GeometrySpec::Component*> candidates;
+  for (const auto& c : g.components)
+    if (lower(c.name).find("diaphragm") != std::string::npos && !component_triangles(c, all).empty())
+      candidates.push_back(&c);
+  if (candidates.empty())
+    throw io::InputError(origin + ": no diaphragm: no component with triangles has 'diaphragm' in its name (components: " +
+                         component_list(g) + "); name it with --diaphragm");
+  std::stable_sort(candidates.begin(), candidates.end(), [](const auto* a, const auto* b) {
+    return a->particles.size() != b->particles.size() ? a->particles.size() > b->particles.size()
+                                                      : a->name.size() < b->name.size();
+  });
+  const std::set<int> best(candidates[0]->particles.begin(), candidates[0]->particles.end());
+  for (const auto* c : candidates)
+    for (int p : c->particles)
+      if (!best.count(p))
+        throw io::InputError(origin + ": several components could be the diaphragm ('" + candidates[0]->name + "', '" +
+                             c->name + "'); name one with --diaphragm");
+  return *candidates[0];
+}
+
+void set_diaphragm(RegisterTemplate& t, const std::string& name, const std::vector<Tri>& tris) {
+  t.diaphragm_name = name;
+  t.diaphragm_triangles = tris;
+  std::set<int> used;
+  for (const auto& tri : tris) used.insert(tri.begin(), tri.end());
+  t.diaphragm.assign(used.begin(), used.end());
+  if (!(total_area(t.surface.vertices, tris) > 0))
+    throw io::InputError(t.path + ": the diaphragm" + (name.empty() ? "" : " '" + name + "'") +
+                         " has no triangle of positive area");
+}
+
+// Particles, triangles (repeats dropped), segments and closed parts of a PML geometry.
+void fill_from_geometry(RegisterTemplate& t, const sim::GeometrySpec& g) {
+  t.surface.vertices = g.positions;
+  t.ids = g.ids;
+  std::vector<Tri> all;
+  std::set<std::pair<int, int>> seen_segments;
+  std::set<std::vector<Tri>> seen_parts;
+  for (const auto& c : g.components) {
+    all.insert(all.end(), c.triangles.begin(), c.triangles.end());
+    for (const auto& s : c.segments)
+      if (s[0] != s[1] && seen_segments.insert({std::min(s[0], s[1]), std::max(s[0], s[1])}).second)
+        t.surface.lines.push_back(s);
+    std::vector<Tri> own = c.triangles;
+    sim::drop_degenerate_and_duplicate(own);
+    if (closes(own) && seen_parts.insert(sorted_key(own)).second) t.closed_parts.push_back({c.name, own});
+  }
+  const int dropped = sim::drop_degenerate_and_duplicate(all);
+  t.surface.triangles = all;
+  if (dropped) t.notes.push_back("template: " + std::to_string(dropped) + " repeated or degenerate triangles counted once");
+}
+
+std::optional<registration::AnatomicalAxes> axes_from_measures(const sim::MeasureSpec& m, const std::string& origin) {
+  registration::AnatomicalAxes a;
+  a.superior = m.superior.normalized();
+  const Vector3d left = m.left - m.left.dot(a.superior) * a.superior;
+  if (!(left.norm() > 1e-9 * m.left.norm()))
+    throw io::InputError(origin + ": measures.left is parallel to measures.superior");
+  a.left = left.normalized();
+  return a;
+}
+
+}  // namespace
+
+RegisterTemplate load_template(const std::string& path, const std::string& axes_code, const std::string& diaphragm) {
+  RegisterTemplate t;
+  t.path = path;
+  const std::string ext = lower(fs::path(path).extension().string());
+  if (ext == ".yaml" || ext == ".yml" || ext == ".pml") {
+    t.form = ext == ".pml" ? TemplateForm::Pml : TemplateForm::Scene;
+    std::string requested = diaphragm, how = "--diaphragm";
+    std::string pml_path = path;
+    if (t.form == TemplateForm::Scene) {
+      t.scene = load_scene(path);
+      pml_path = t.scene->geometry_path;
+      if (requested.empty() && !t.scene->spec.measures.diaphragm.empty()) {
+        requested = t.scene->spec.measures.diaphragm;
+        how = "measures.diaphragm";
+      }
+      if (axes_code.empty()) {
+        t.axes = axes_from_measures(t.scene->spec.measures, path);
+        t.axes_source = "measures.superior/left";
+      }
+      // the loads the scene names, to be rotated with it
+      const YAML::Node root = YAML::LoadFile(path);
+      if (root["loads"]) {
+        const fs::path p(root["loads"].Scalar());
+        t.lml_path = p.is_absolute() ? p.string() : (fs::path(path).parent_path() / p).lexically_normal().string();
+      }
+    } else {
+      const fs::path beside = fs::path(path).replace_extension(".lml");
+      if (fs::exists(beside)) t.lml_path = beside.string();
+    }
+    t.pml = io::read_pml(pml_path);
+    const sim::GeometrySpec g = geometry_from_pml(*t.pml, pml_path);
+    fill_from_geometry(t, g);
+    const auto& c = find_diaphragm(g, t.surface.triangles, requested, path, how);
+    set_diaphragm(t, c.name, component_triangles(c, t.surface.triangles));
+  } else {
+    io::ReadResult read = io::read_surface(path);
+    for (const auto& n : read.notes) t.notes.push_back("template: " + n);
+    t.extension = ext;
+    t.surface = std::move(read.surface);
+    t.ids.resize(t.surface.vertices.size());
+    for (size_t i = 0; i < t.ids.size(); ++i) t.ids[i] = int(i);
+    std::vector<Tri> tris = t.surface.triangles;
+    std::string name;
+    if (!diaphragm.empty()) {
+      const auto& names = t.surface.region_names;
+      const auto it = std::find(names.begin(), names.end(), diaphragm);
+      if (it == names.end() || t.surface.triangle_region.empty()) {
+        std::string known;
+        for (const auto& n : names) known += (known.empty() ? "'" : ", '") + n + "'";
+        throw io::InputError(path + ": --diaphragm '" + diaphragm + "': no such region" +
+                             (known.empty() ? " (the surface has no named regions)" : " (regions: " + known + ")"));
+      }
+      tris.clear();
+      const int region = int(it - names.begin());
+      for (size_t f = 0; f < t.surface.triangles.size(); ++f)
+        if (t.surface.triangle_region[f] == region) tris.push_back(t.surface.triangles[f]);
+      name = diaphragm;
+    }
+    sim::drop_degenerate_and_duplicate(tris);
+    if (closes(t.surface.triangles)) t.closed_parts.push_back({"surface", t.surface.triangles});
+    set_diaphragm(t, name, tris);
+  }
+  if (!axes_code.empty()) {
+    t.axes = axes_from_code(axes_code, "--template-axes");
+    t.axes_source = "--template-axes " + axes_code;
+  }
+  return t;
+}
+
+RegisterTemplate template_from_surface(const io::Surface& surface, const std::string& name, const std::string& axes_code) {
+  RegisterTemplate t;
+  t.path = name;
+  t.extension = lower(fs::path(name).extension().string());
+  t.surface = surface;
+  t.ids.resize(surface.vertices.size());
+  for (size_t i = 0; i < t.ids.size(); ++i) t.ids[i] = int(i);
+  std::vector<Tri> tris = surface.triangles;
+  sim::drop_degenerate_and_duplicate(tris);
+  if (closes(surface.triangles)) t.closed_parts.push_back({"surface", surface.triangles});
+  set_diaphragm(t, "", tris);
+  if (!axes_code.empty()) {
+    t.axes = axes_from_code(axes_code, "--template-axes");
+    t.axes_source = "--template-axes " + axes_code;
+  }
+  return t;
+}
+
+namespace {
+
+void check_target(const RegisterTarget& t) {
+  const auto& s = t.surface;
+  for (size_t i = 0; i < s.vertices.size(); ++i)
+    if (!s.vertices[i].allFinite())
+      throw io::InputError(t.path + ": vertex " + std::to_string(i) + " is not finite");
+  const double size = extent(s.vertices, s.triangles);
+  if (s.triangles.empty() || !(total_area(s.vertices, s.triangles) > 1e-12 * size * size))
+    throw io::InputError(t.path + ": a degenerate target: no triangle of positive area (all points on a line or at one place)");
+}
+
+}  // namespace
+
+RegisterTarget load_target(const std::string& path, const std::string& axes_code, const std::vector<std::string>& repairs) {
+  RegisterTarget t;
+  t.path = path;
+  if (!axes_code.empty()) {
+    t.axes = axes_from_code(axes_code, "--target-axes");
+    t.axes_code = axes_code;
+  }
+  io::ReadResult read = io::read_surface(path);
+  for (const auto& n : read.notes) t.notes.push_back("read: " + n);
+  t.surface = std::move(read.surface);
+  io::RepairOptions clean;
+  clean.weld = true;
+  clean.drop_degenerate = true;
+  for (const auto& line : io::repair(t.surface, clean)) t.notes.push_back("repair: " + line);
+  if (!repairs.empty()) {
+    io::RepairOptions asked = parse_repairs(repairs);
+    if (asked.thoracic_face) {
+      if (!t.axes) throw io::InputError("--target-repair thoracic-face: give --target-axes (which way is superior)");
+      asked.superior = {t.axes->superior.x(), t.axes->superior.y(), t.axes->superior.z()};
+    }
+    for (const auto& line : io::repair(t.surface, asked)) t.notes.push_back("repair: " + line);
+  }
+  check_target(t);
+  return t;
+}
+
+RegisterTarget target_from_surface(const io::Surface& surface, const std::string& name, const std::string& axes_code) {
+  RegisterTarget t;
+  t.path = name;
+  t.surface = surface;
+  if (!axes_code.empty()) {
+    t.axes = axes_from_code(axes_code, "--target-axes");
+    t.axes_code = axes_code;
+  }
+  check_target(t);
+  return t;
+}
+
+// ---- the stage -------------------------------------------------------------------------------
+
+namespace {
+
+MeshQuality measure_quality(const RegisterTemplate& t, const std::vector<Vector3d>& x, bool self_intersections) {
+  MeshQuality q;
+  q.min_triangle_quality = 1;
+  for (const auto& tri : t.surface.triangles) {
+    if (!(triangle_area(t.surface.vertices, tri) > 0)) continue;   // degenerate in the template already
+    const double v = triangle_quality(x, tri);
+    q.min_triangle_quality = std::min(q.min_triangle_quality, v);
+    q.poor_triangles += v < 0.1;
+  }
+  for (const auto& part : t.closed_parts) q.volumes_mm3.push_back({part.name, enclosed_volume(x, part.triangles)});
+  if (self_intersections && !t.surface.triangles.empty()) {
+    io::Surface s;
+    s.vertices = x;
+    s.triangles = t.surface.triangles;
+    io::ValidateOptions options;
+    options.self_intersections = true;
+    q.self_intersections = io::validate(s, options).self_intersections;
+  }
+  return q;
+}
+
+// Triangles whose normal turned by more than 90° against the rigidly moved template (a triangle
+// that collapsed to zero area counts too). Returns the count; `first` gets a few indices.
+int flipped(const std::vector<Tri>& tris, const std::vector<Vector3d>& before, const std::vector<Vector3d>& after,
+            std::vector<int>& first) {
+  int count = 0;
+  for (size_t f = 0; f < tris.size(); ++f) {
+    const auto& t = tris[f];
+    const Vector3d n0 = (before[t[1]] - before[t[0]]).cross(before[t[2]] - before[t[0]]);
+    if (!(n0.norm() > 0)) continue;
+    const Vector3d n1 = (after[t[1]] - after[t[0]]).cross(after[t[2]] - after[t[0]]);
+    if (!(n0.dot(n1) > 0)) {
+      ++count;
+      if (first.size() < 10) first.push_back(int(f));
+    }
+  }
+  return count;
+}
+
+std::string index_list(const std::vector<int>& v) {
+  std::string s;
+  for (int i : v) s += (s.empty() ? "" : ", ") + std::to_string(i);
+  return s;
+}
+
+io::Surface diaphragm_at(const RegisterTemplate& t, const std::vector<Vector3d>& x) {
+  return sub_surface(x, t.diaphragm_triangles, nullptr);
+}
+
+// The displacement known on the whole diaphragm, not only at its vertices: the midpoint of every
+// edge and the centroid of every triangle, displaced as the flat triangles between the matched
+// vertices are. A spline through these follows the surface itself, so points near the diaphragm
+// move with it and stay on their side of it. Appended to `points` and `values` (per vertex on entry).
+void surface_sources(const io::Surface& s, std::vector<Vector3d>& points, std::vector<Vector3d>& values) {
+  std::set<std::pair<int, int>> edges;
+  for (const auto& t : s.triangles) {
+    points.push_back((s.vertices[t[0]] + s.vertices[t[1]] + s.vertices[t[2]]) / 3);
+    values.push_back((values[t[0]] + values[t[1]] + values[t[2]]) / 3);
+    for (int k = 0; k < 3; ++k) edges.insert({std::min(t[k], t[(k + 1) % 3]), std::max(t[k], t[(k + 1) % 3])});
+  }
+  for (const auto& [a, b] : edges) {
+    points.push_back(0.5 * (s.vertices[a] + s.vertices[b]));
+    values.push_back(0.5 * (values[a] + values[b]));
+  }
+}
+
+}  // namespace
+
+RegisterResult register_template(const RegisterInputs& in, const RegisterOptions& opt) {
+  const auto start = std::chrono::steady_clock::now();
+  const RegisterTemplate& T = in.templ;
+  const RegisterTarget& S = in.target;
+  RegisterResult r;
+  const std::vector<Vector3d>& x0 = T.surface.vertices;
+
+  // Stage 1: rigid (or similarity) alignment of the diaphragm onto the target.
+  auto t0 = std::chrono::steady_clock::now();
+  const io::Surface diaphragm = diaphragm_at(T, x0);
+  const registration::SurfaceDistance target_distance(S.surface);
+  registration::RigidOptions rigid = opt.rigid;
+  rigid.similarity = opt.similarity;
+  rigid.moving_axes = T.axes;
+  rigid.target_axes = S.axes;
+  rigid.threads = opt.threads;
+  r.rigid = registration::align_rigid(diaphragm, S.surface, target_distance, rigid);
+  if (!r.rigid.ok)
+    throw io::InputError(S.path + ": the template's diaphragm cannot be aligned to this target: " + r.rigid.message);
+  r.rigid_positions.resize(x0.size());
+  for (size_t i = 0; i < x0.size(); ++i) r.rigid_positions[i] = r.rigid.transform.apply(x0[i]);
+  r.timings.rigid_s = seconds_since(t0);
+
+  // Stage 2: elastic matching of the rigidly moved diaphragm.
+  t0 = std::chrono::steady_clock::now();
+  const io::Surface moved = diaphragm_at(T, r.rigid_positions);
+  registration::NonrigidOptions nonrigid = opt.nonrigid;
+  nonrigid.threads = opt.threads;
+  r.nonrigid = registration::match_nonrigid(moved, S.surface, target_distance, nonrigid);
+  if (!r.nonrigid.ok) throw std::runtime_error(S.path + ": " + r.nonrigid.message);
+  if (r.nonrigid.vertices.size() != moved.vertices.size())
+    throw std::runtime_error("match_nonrigid returned " + std::to_string(r.nonrigid.vertices.size()) + " vertices for " +
+                             std::to_string(moved.vertices.size()));
+  r.timings.nonrigid_s = seconds_since(t0);
+
+  // Stage 3: the diaphragm's displacement carried to every other particle (after the similarity);
+  // the diaphragm's particles get their matched positions exactly.
+  t0 = std::chrono::steady_clock::now();
+  std::vector<Vector3d> displacement(T.diaphragm.size());
+  for (size_t k = 0; k < T.diaphragm.size(); ++k) displacement[k] = r.nonrigid.vertices[k] - moved.vertices[k];
+  std::vector<char> on_diaphragm(x0.size(), 0);
+  for (int p : T.diaphragm) on_diaphragm[p] = 1;
+  std::vector<int> others;
+  std::vector<Vector3d> other_points;
+  for (size_t i = 0; i < x0.size(); ++i)
+    if (!on_diaphragm[i]) {
+      others.push_back(int(i));
+      other_points.push_back(r.rigid_positions[i]);
+    }
+  r.positions = r.rigid_positions;
+  if (!others.empty()) {
+    std::vector<Vector3d> sources = moved.vertices;
+    surface_sources(moved, sources, displacement);
+    const std::vector<Vector3d> carried = registration::carry_displacement(sources, displacement, other_points, opt.carry);
+    for (size_t k = 0; k < others.size(); ++k) r.positions[others[k]] += carried[k];
+    r.carry_centres = int(std::min<size_t>(sources.size(), size_t(opt.carry.max_centres)));
+  }
+  for (size_t k = 0; k < T.diaphragm.size(); ++k) r.positions[T.diaphragm[k]] = r.nonrigid.vertices[k];
+  // Particles at one place in the template (CamiTK repeats a particle in each region that uses it)
+  // stay at one place: a diaphragm particle's matched position, else the first one's.
+  std::map<std::array<double, 3>, int> first_at;
+  for (int pass = 0; pass < 2; ++pass)
+    for (size_t i = 0; i < x0.size(); ++i) {
+      if (pass == 0 && !on_diaphragm[i]) continue;
+      const auto [it, fresh] = first_at.insert({{x0[i].x(), x0[i].y(), x0[i].z()}, int(i)});
+      if (!fresh) r.positions[i] = r.positions[it->second];
+    }
+  r.timings.carry_s = seconds_since(t0);
+
+  // Residuals: the registered diaphragm against the target, both ways (and after the rigid stage).
+  t0 = std::chrono::steady_clock::now();
+  CompareOptions compare = opt.residuals;
+  compare.threads = opt.threads;
+  const io::Surface registered = diaphragm_at(T, r.positions);
+  r.residuals = compare_surfaces(registered, S.surface, compare);
+  r.residuals_rigid = compare_surfaces(moved, S.surface, compare);
+  r.residual.assign(x0.size(), -1.0);
+  const auto& d = r.residuals.predicted_to_reference.vertex_distance;
+  for (size_t k = 0; k < T.diaphragm.size() && k < d.size(); ++k) r.residual[T.diaphragm[k]] = d[k];
+  r.timings.residuals_s = seconds_since(t0);
+
+  // Quality checks: the rigidly moved template (same shape as the template) against the result.
+  t0 = std::chrono::steady_clock::now();
+  r.before = measure_quality(T, r.rigid_positions, opt.self_intersections);
+  r.after = measure_quality(T, r.positions, opt.self_intersections);
+  std::vector<int> first_flipped;
+  r.flipped_triangles = flipped(T.surface.triangles, r.rigid_positions, r.positions, first_flipped);
+  if (r.flipped_triangles > 0)
+    r.failures.push_back(std::to_string(r.flipped_triangles) + " triangle(s) flipped (first: " + index_list(first_flipped) + ")");
+  if (r.after.self_intersections > r.before.self_intersections)
+    r.failures.push_back("self-intersections: " + std::to_string(r.after.self_intersections) + " intersecting pairs of triangles, the template has " +
+                         std::to_string(r.before.self_intersections));
+  for (size_t p = 0; p < r.before.volumes_mm3.size(); ++p) {
+    const auto& [name, v0] = r.before.volumes_mm3[p];
+    const double v1 = r.after.volumes_mm3[p].second;
+    const double ratio = v0 != 0 ? v1 / v0 : 0;
+    if (!(ratio > 0))
+      r.failures.push_back("closed part '" + name + "': its volume turned inside out (" + fmt(v0) + " → " + fmt(v1) + " mm³)");
+    else if (ratio < 0.5 || ratio > 2)
+      r.warnings.push_back("closed part '" + name + "': volume ×" + fmt(ratio) + " (" + fmt(v0) + " → " + fmt(v1) + " mm³)");
+  }
+  r.timings.quality_s = seconds_since(t0);
+  r.ok = r.failures.empty();
+  r.timings.total_s = seconds_since(start);
+  return r;
+}
+
+// ---- registration.json -----------------------------------------------------------------------
+
+namespace {
+
+json vec_json(const Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+json axes_json(const std::optional<registration::AnatomicalAxes>& a) {
+  if (!a) return nullptr;
+  return {{"superior", vec_json(a->superior)}, {"left", vec_json(a->left)}, {"anterior", vec_json(a->anterior())}};
+}
+
+json quality_json(const MeshQuality& q) {
+  json volumes = json::object();
+  for (const auto& [name, v] : q.volumes_mm3) volumes[name] = v;
+  return {{"self_intersections", q.self_intersections < 0 ? json(nullptr) : json(q.self_intersections)},
+          {"min_triangle_quality", q.min_triangle_quality},
+          {"poor_triangles", q.poor_triangles},
+          {"closed_volumes_mm3", volumes}};
+}
+
+const char* form_name(TemplateForm f) {
+  return f == TemplateForm::Scene ? "scene" : f == TemplateForm::Pml ? "pml" : "surface";
+}
+
+}  // namespace
+
+json registration_json(const RegisterInputs& in, const RegisterOptions& opt, const RegisterResult& r) {
+  const RegisterTemplate& T = in.templ;
+  const auto& tr = r.rigid.transform;
+  json rotation = json::array();
+  for (int i = 0; i < 3; ++i) rotation.push_back({tr.rotation(i, 0), tr.rotation(i, 1), tr.rotation(i, 2)});
+  double max_diaphragm = 0, max_other = 0;
+  for (size_t i = 0; i < r.positions.size(); ++i) {
+    const double d = (r.positions[i] - r.rigid_positions[i]).norm();
+    double& largest = r.residual[i] >= 0 ? max_diaphragm : max_other;
+    largest = std::max(largest, d);
+  }
+  json j;
+  j["ok"] = r.ok;
+  j["failures"] = r.failures;
+  j["warnings"] = r.warnings;
+  j["inputs"] = {
+      {"template", {{"path", T.path},
+                    {"form", form_name(T.form)},
+                    {"particles", T.surface.vertices.size()},
+                    {"triangles", T.surface.triangles.size()},
+                    {"segments", T.surface.lines.size()},
+                    {"diaphragm", {{"component", T.diaphragm_name},
+                                   {"particles", T.diaphragm.size()},
+                                   {"triangles", T.diaphragm_triangles.size()}}},
+                    {"axes", axes_json(T.axes)},
+                    {"axes_from", T.axes_source},
+                    {"notes", T.notes}}},
+      {"target", {{"path", in.target.path},
+                  {"vertices", in.target.surface.vertices.size()},
+                  {"triangles", in.target.surface.triangles.size()},
+                  {"axes", axes_json(in.target.axes)},
+                  {"axes_code", in.target.axes_code},
+                  {"notes", in.target.notes}}}};
+  j["rigid"] = {{"similarity", opt.similarity},
+                {"rotation", rotation},
+                {"scale", tr.scale},
+                {"translation_mm", vec_json(tr.translation)},
+                {"initialisation", r.rigid.initialisation},
+                {"iterations", r.rigid.iterations},
+                {"rms_mm", r.rigid.rms_mm},
+                {"rms_history_mm", r.rigid.rms_history},
+                {"correspondences", r.rigid.correspondences}};
+  j["nonrigid"] = {{"steps", r.nonrigid.steps},
+                   {"solver_iterations", r.nonrigid.solver_iterations},
+                   {"stiffness", opt.nonrigid.stiffness},
+                   {"rms_history_mm", r.nonrigid.rms_history},
+                   {"rejected", r.nonrigid.rejected}};
+  j["carry"] = {{"centres", r.carry_centres},
+                {"regularisation", opt.carry.regularisation},
+                {"carried_particles", T.surface.vertices.size() - T.diaphragm.size()},
+                {"max_elastic_displacement_diaphragm_mm", max_diaphragm},
+                {"max_elastic_displacement_others_mm", max_other}};
+  j["residuals"] = compare_json(r.residuals, opt.residuals);
+  j["residuals_rigid_only"] = compare_json(r.residuals_rigid, opt.residuals);
+  j["quality"] = {{"before", quality_json(r.before)},
+                  {"after", quality_json(r.after)},
+                  {"flipped_triangles", r.flipped_triangles}};
+  j["timings_s"] = {{"read", r.timings.read_s},
+                    {"rigid", r.timings.rigid_s},
+                    {"nonrigid", r.timings.nonrigid_s},
+                    {"carry", r.timings.carry_s},
+                    {"residuals", r.timings.residuals_s},
+                    {"quality", r.timings.quality_s},
+                    {"total", r.timings.total_s}};
+  return j;
+}
+
+// ---- writing the registered model --------------------------------------------------------------
+
+namespace {
+
+// A rotation that maps each coordinate axis onto a coordinate axis (±): axis a goes to map[a]
+// with sign[a]. False when it does not (to 1e-6).
+bool axis_permutation(const Eigen::Matrix3d& rot, std::array<int, 3>& map, std::array<double, 3>& sign) {
+  for (int a = 0; a < 3; ++a) {
+    int k = 0;
+    rot.col(a).cwiseAbs().maxCoeff(&k);
+    if (std::abs(std::abs(rot(k, a)) - 1) > 1e-6) return false;
+    map[a] = k;
+    sign[a] = rot(k, a) > 0 ? 1 : -1;
+  }
+  return true;
+}
+
+// An LML direction in the registered frame: rotated when every axis carries a value (or it points
+// toward an atom); a direction with held (NULL) or free axes only under an axis permutation.
+io::LmlDirection rotate_direction(const io::LmlDirection& d, const Eigen::Matrix3d& rot, const std::string& where) {
+  if (d.toward) return d;
+  const io::LmlAxis* axes[3] = {&d.x, &d.y, &d.z};
+  io::LmlDirection out = d;
+  io::LmlAxis* to[3] = {&out.x, &out.y, &out.z};
+  bool all_values = true, none_values = true;
+  for (const auto* a : axes) {
+    all_values = all_values && a->state == io::LmlAxis::State::Value;
+    none_values = none_values && a->state != io::LmlAxis::State::Value;
+  }
+  bool uniform = true;
+  for (const auto* a : axes) uniform = uniform && a->state == axes[0]->state;
+  if (all_values) {
+    const Vector3d v = rot * Vector3d(d.x.value, d.y.value, d.z.value);
+    for (int a = 0; a < 3; ++a) to[a]->value = v[a];
+    return out;
+  }
+  if (none_values && uniform) return out;   // all held or all free: the same in any frame
+  std::array<int, 3> map;
+  std::array<double, 3> sign;
+  if (!axis_permutation(rot, map, sign))
+    throw io::InputError(where + ": a direction with held or free axes cannot be rotated into the target's frame "
+                         "(the rotation does not map coordinate axes onto coordinate axes)");
+  for (int a = 0; a < 3; ++a) {
+    *to[map[a]] = *axes[a];
+    to[map[a]]->value = sign[a] * axes[a]->value;
+  }
+  return out;
+}
+
+std::string rotated_lml(const std::string& path, const Eigen::Matrix3d& rot) {
+  io::LmlLoads loads = io::read_lml(path);
+  for (size_t i = 0; i < loads.loads.size(); ++i)
+    loads.loads[i].direction = rotate_direction(loads.loads[i].direction, rot, path + ": load " + std::to_string(i + 1));
+  return io::to_lml_string(loads);
+}
+
+std::string number_text(double x) {
+  char buffer[32];
+  std::snprintf(buffer, sizeof buffer, "%.12g", x == 0 ? 0.0 : x);
+  return buffer;
+}
+
+YAML::Node vector_node(const Vector3d& v) {
+  YAML::Node n(YAML::NodeType::Sequence);
+  for (int a = 0; a < 3; ++a) n.push_back(number_text(std::abs(v[a]) < 1e-15 ? 0.0 : v[a]));
+  n.SetStyle(YAML::EmitterStyle::Flow);
+  return n;
+}
+
+// The particles a selection picks, as sim::compile resolves it (components' particles and the
+// ids, optionally only those on the components' rim, inside the box).
+std::vector<int> resolve_selection(const sim::GeometrySpec& g, const sim::Selection& s) {
+  std::set<int> chosen;
+  std::vector<Tri> tris;
+  std::map<std::string, const sim::GeometrySpec::Component*> by_name;
+  for (const auto& c : g.components) by_name[c.name] = &c;
+  std::map<int, int> by_id;
+  for (size_t p = 0; p < g.ids.size(); ++p) by_id[g.ids[p]] = int(p);
+  auto add = [&](const sim::GeometrySpec::Component& c) {
+    chosen.insert(c.particles.begin(), c.particles.end());
+    for (const auto& t : c.triangles) chosen.insert(t.begin(), t.end());
+    for (const auto& e : c.segments) chosen.insert(e.begin(), e.end());
+    tris.insert(tris.end(), c.triangles.begin(), c.triangles.end());
+  };
+  if (s.components.empty() && s.ids.empty()) {
+    for (int p = 0; p < int(g.positions.size()); ++p) chosen.insert(p);
+    for (const auto& c : g.components) tris.insert(tris.end(), c.triangles.begin(), c.triangles.end());
+  }
+  for (const auto& name : s.components)
+    if (by_name.count(name)) add(*by_name[name]);
+  for (int id : s.ids)
+    if (by_id.count(id)) chosen.insert(by_id[id]);
+  if (s.boundary_only) {
+    sim::drop_degenerate_and_duplicate(tris);
+    std::set<int> rim;
+    for (const auto& [edge, count] : sim::edge_counts(tris))
+      if (count == 1) rim.insert({edge.first, edge.second});
+    std::set<int> kept;
+    for (int p : chosen)
+      if (rim.count(p)) kept.insert(p);
+    chosen = kept;
+  }
+  std::vector<int> ids;
+  for (int p : chosen)
+    if ((g.positions[p].array() >= s.min.array()).all() && (g.positions[p].array() <= s.max.array()).all())
+      ids.push_back(g.ids[p]);
+  std::sort(ids.begin(), ids.end());
+  return ids;
+}
+
+// A selection with a box, which holds in the template's frame only, as the explicit ids it picks there.
+void resolve_box(YAML::Node node, const sim::GeometrySpec& g, const sim::Selection& s) {
+  if (!node || !node.IsMap() || (!node["min"] && !node["max"])) return;
+  YAML::Node ids(YAML::NodeType::Sequence);
+  for (int id : resolve_selection(g, s)) ids.push_back(id);
+  ids.SetStyle(YAML::EmitterStyle::Flow);
+  for (const char* key : {"components", "ids", "boundary_only", "min", "max"}) node.remove(key);
+  node["ids"] = ids;
+}
+
+// The scene rewritten for the registered geometry: its PML (and loads) replaced, selections by
+// box resolved to ids, direction vectors rotated. Everything else is kept as the template says.
+std::string registered_scene(const RegisterTemplate& t, const Eigen::Matrix3d& rot, const std::string& target,
+                             bool with_lml) {
+  const LoadedScene& scene = *t.scene;
+  const sim::SceneSpec& spec = scene.spec;
+  const sim::GeometrySpec& g = spec.geometry;
+  YAML::Node root = YAML::Clone(YAML::LoadFile(t.path));
+  root["name"] = spec.name + "-registered";
+  root["geometry"]["pml"] = "registered.pml";
+  if (with_lml) root["loads"] = "registered.lml";
+
+  if (YAML::Node stiffness = root["stiffness"])
+    for (const auto& region : spec.stiffness) resolve_box(stiffness[region.name]["where"], g, region.where);
+  if (YAML::Node fibres = root["fibres"]) {
+    if (YAML::Node gen = fibres["generate"]; gen && spec.fibres && spec.fibres->generate) {
+      const auto& sg = *spec.fibres->generate;
+      gen["axis"] = vector_node(rot * sg.axis);
+      resolve_box(gen["insertion"], g, sg.insertion);
+      if (sg.exclude) resolve_box(gen["exclude"], g, *sg.exclude);
+    }
+    if (YAML::Node scales = fibres["activation_scale"]; scales && spec.fibres)
+      for (size_t i = 0; i < scales.size() && i < spec.fibres->activation_scale.size(); ++i)
+        resolve_box(scales[i]["where"], g, spec.fibres->activation_scale[i].where);
+  }
+  if (YAML::Node boundaries = root["boundaries"]) {
+    for (const auto& b : spec.boundaries) {
+      if (!static_cast<const YAML::Node&>(boundaries)[b.name]) continue;   // added from the loads
+      YAML::Node node = boundaries[b.name];
+      resolve_box(node["where"], g, b.where);
+      const std::string where = t.path + ": boundaries." + b.name;
+      const bool all = b.imposed[0] && b.imposed[1] && b.imposed[2];
+      if (b.type == sim::BoundarySpec::Type::Displacement && !all) {
+        std::array<int, 3> map;
+        std::array<double, 3> sign;
+        if (!axis_permutation(rot, map, sign))
+          throw io::InputError(where + ".axes: a condition on some axes only cannot be rotated into the target's frame "
+                               "(the rotation does not map coordinate axes onto coordinate axes)");
+        YAML::Node axes(YAML::NodeType::Sequence);
+        for (int a = 0; a < 3; ++a)
+          if (b.imposed[a]) axes.push_back(std::string(1, char('x' + map[a])));
+        axes.SetStyle(YAML::EmitterStyle::Flow);
+        node["axes"] = axes;
+      }
+      if (node["direction"]) node["direction"] = vector_node(rot * b.direction);
+    }
+  }
+  if (root["gravity"]) root["gravity"] = vector_node(rot * spec.gravity);
+  if (!root["measures"]) root["measures"] = YAML::Node(YAML::NodeType::Map);
+  root["measures"]["superior"] = vector_node(rot * spec.measures.superior);
+  root["measures"]["left"] = vector_node(rot * spec.measures.left);
+
+  YAML::Emitter out;
+  out << root;
+  return "# " + spec.name + " registered onto " + target + " by phrenic register (see registration.json).\n"
+         "# Selections given by boxes in the template's frame are resolved to ids; directions rotated.\n" +
+         std::string(out.c_str()) + "\n";
+}
+
+// The registered surface: all of the template's triangles and segments in its vertex order, with
+// Residual (mm to the target, −1 off the diaphragm), Displacement (the elastic part, registered −
+// rigidly moved template) and Diaphragm (1 on it).
+io::Surface registered_surface(const RegisterTemplate& t, const RegisterResult& r) {
+  io::Surface s = t.surface;
+  s.vertices = r.positions;
+  io::DataArray residual{"Residual", 1, r.residual}, displacement{"Displacement", 3, {}}, diaphragm{"Diaphragm", 1, {}};
+  for (size_t i = 0; i < r.positions.size(); ++i) {
+    const Vector3d d = r.positions[i] - r.rigid_positions[i];
+    displacement.values.insert(displacement.values.end(), {d.x(), d.y(), d.z()});
+    diaphragm.values.push_back(r.residual[i] >= 0 ? 1 : 0);
+  }
+  std::vector<io::DataArray> arrays;
+  for (const auto& a : s.point_data)
+    if (a.name != "Residual" && a.name != "Displacement" && a.name != "Diaphragm") arrays.push_back(a);
+  arrays.push_back(residual);
+  arrays.push_back(displacement);
+  arrays.push_back(diaphragm);
+  s.point_data = arrays;
+  return s;
+}
+
+const std::set<std::string> kWritable = {".vtp", ".stl", ".ply", ".obj", ".vtk", ".pml"};
+
+}  // namespace
+
+std::vector<std::string> write_registered_model(const std::string& folder, const RegisterInputs& in, const RegisterResult& r) {
+  const RegisterTemplate& T = in.templ;
+  const fs::path dir(folder);
+  const Eigen::Matrix3d& rot = r.rigid.transform.rotation;
+  std::vector<std::string> written;
+  io::write_vtp((dir / "registered.vtp").string(), registered_surface(T, r));
+  written.push_back("registered.vtp");
+  if (T.pml) {
+    io::PmlModel model = *T.pml;
+    for (size_t k = 0; k < model.atom_list.size(); ++k) model.atom_list[k].position = r.positions[k];
+    write_file_atomically((dir / "registered.pml").string(), io::to_pml_string(model, 17));
+    written.push_back("registered.pml");
+  }
+  if (!T.lml_path.empty()) {
+    write_file_atomically((dir / "registered.lml").string(), rotated_lml(T.lml_path, rot));
+    written.push_back("registered.lml");
+  }
+  if (T.form == TemplateForm::Scene) {
+    write_file_atomically((dir / "registered.yaml").string(),
+                          registered_scene(T, rot, fs::path(in.target.path).filename().string(), !T.lml_path.empty()));
+    written.push_back("registered.yaml");
+  }
+  if (T.form == TemplateForm::Surface && T.extension != ".vtp" && kWritable.count(T.extension)) {
+    io::Surface s = T.surface;
+    s.vertices = r.positions;
+    io::write_surface((dir / ("registered" + T.extension)).string(), s);
+    written.push_back("registered" + T.extension);
+  }
+  return written;
+}
+
+namespace {
+
+// A folder removed when it goes out of scope, whatever happens.
+struct TemporaryFolder {
+  fs::path path;
+  ~TemporaryFolder() {
+    std::error_code ignored;
+    if (!path.empty()) fs::remove_all(path, ignored);
+  }
+};
+
+bool is_register_output(const std::string& name) {
+  return name == "registration.json" || name.rfind("registered.", 0) == 0;
+}
+
+// The registered scene loaded from the files written and compiled, against the template's.
+json compile_check(const std::string& folder, const RegisterInputs& in, RegisterResult& r) {
+  json j;
+  sim::Model before;
+  try {
+    before = sim::compile(in.templ.scene->spec);
+  } catch (const std::exception& e) {
+    j["template_compiled"] = false;
+    j["template_error"] = e.what();
+  }
+  try {
+    const LoadedScene scene = load_scene((fs::path(folder) / "registered.yaml").string());
+    const sim::Model after = sim::compile(scene.spec);
+    j["compiled"] = true;
+    j["particles"] = after.n;
+    j["fibres"] = {{"template", before.fibres.size()}, {"registered", after.fibres.size()}};
+    json volumes = json::object();
+    for (size_t v = 0; v < after.volumes.size(); ++v) {
+      json entry = {{"registered_mm3", after.volumes[v].rest}};
+      if (v < before.volumes.size()) {
+        const double ratio = after.volumes[v].rest / before.volumes[v].rest;
+        entry["template_mm3"] = before.volumes[v].rest;
+        entry["ratio"] = ratio;
+        if (!(ratio > 0)) {
+          r.failures.push_back("volume '" + after.volumes[v].name + "' turned inside out");
+          r.ok = false;
+        } else if (ratio < 0.5 || ratio > 2) {
+          r.warnings.push_back("volume '" + after.volumes[v].name + "': rest volume ×" + fmt(ratio));
+        }
+      }
+      volumes[after.volumes[v].name] = entry;
+    }
+    j["rest_volumes"] = volumes;
+    j["substeps"] = after.substeps;
+    j["notes"] = after.notes;
+  } catch (const std::exception& e) {
+    j["compiled"] = false;
+    j["error"] = e.what();
+    r.failures.push_back(std::string("the registered scene does not compile: ") + e.what());
+    r.ok = false;
+  }
+  return j;
+}
+
+}  // namespace
+
+json write_registration(const std::string& out_dir, const RegisterInputs& in, const RegisterOptions& opt, RegisterResult& r) {
+  const auto t0 = std::chrono::steady_clock::now();
+  TemporaryFolder folder;
+  const std::string tag = "register-" + std::to_string(::getpid());
+  if (!out_dir.empty()) {
+    fs::create_directories(out_dir);
+    folder.path = fs::path(out_dir) / (".partial-" + tag);
+  } else {
+    folder.path = fs::temp_directory_path() / ("phrenic-" + tag);
+  }
+  fs::remove_all(folder.path);
+  fs::create_directories(folder.path);
+  std::vector<std::string> written;
+  json scene_check;
+  if (r.ok) {
+    written = write_registered_model(folder.path.string(), in, r);
+    if (in.templ.form == TemplateForm::Scene) scene_check = compile_check(folder.path.string(), in, r);
+  }
+  json j = registration_json(in, opt, r);
+  if (!scene_check.is_null()) j["scene"] = scene_check;
+  j["timings_s"]["write"] = seconds_since(t0);
+  if (!r.ok) written.clear();
+  written.push_back("registration.json");
+  j["files"] = out_dir.empty() ? json::array() : json(written);
+  if (out_dir.empty()) return j;
+
+  write_file_atomically((folder.path / "registration.json").string(), j.dump(2) + "\n");
+  const fs::path out(out_dir);
+  for (const auto& entry : fs::directory_iterator(out))
+    if (entry.is_regular_file() && is_register_output(entry.path().filename().string())) fs::remove(entry.path());
+  for (const auto& name : written) fs::rename(folder.path / name, out / name);
+  return j;
+}
+
+}  // namespace phrenic::pipeline

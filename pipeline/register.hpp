@@ -1,0 +1,163 @@
+// The registration stage (phrenic register): a template model — a scene, a PML model or a plain
+// surface — aligned to one patient's diaphragm surface and elastically matched to it, with the
+// displacement carried smoothly from the diaphragm to every other particle of the template.
+//
+//   extract the template's diaphragm → align_rigid (rigid or similarity ICP) → match_nonrigid
+//   (optimal-step non-rigid ICP) → carry_displacement (thin-plate spline) → quality checks
+//   (flipped triangles, self-intersections, volumes, triangle quality; a scene is compiled)
+//
+// register_template() reads no files and writes none; load_template()/load_target() read the
+// inputs, write_registration() writes the outputs. Definitions, decisions and measured results
+// are in docs/registration.md.
+#pragma once
+#include <Eigen/Core>
+#include <array>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "io/pml.hpp"
+#include "io/surface.hpp"
+#include "io/validate.hpp"
+#include "pipeline/compare.hpp"
+#include "pipeline/scene.hpp"
+#include "registration/carry.hpp"
+#include "registration/nonrigid.hpp"
+#include "registration/rigid.hpp"
+#include "registration/transform.hpp"
+
+namespace phrenic::pipeline {
+
+enum class TemplateForm { Scene, Pml, Surface };
+
+// A template: every particle (or vertex) in the template's own order, its triangles and
+// segments, which of them are the diaphragm, and what is needed to write it back in its form.
+struct RegisterTemplate {
+  TemplateForm form = TemplateForm::Surface;
+  std::string path;
+  // Every particle of the template (a PML's atoms in file order; a surface's vertices) with all
+  // of its triangles (repeats dropped) and segments. For a scene, the PML before `refine`.
+  io::Surface surface;
+  std::vector<int> ids;                        // per vertex: the PML atom index, or the vertex index
+  std::string diaphragm_name;                  // the component ("" for a whole surface)
+  std::vector<int> diaphragm;                  // its vertices (indices into surface.vertices), increasing
+  std::vector<std::array<int, 3>> diaphragm_triangles;   // indices into surface.vertices
+  std::optional<registration::AnatomicalAxes> axes;
+  std::string axes_source;                     // where the axes came from ("" when unknown)
+  // Components whose triangles close (every edge used twice): their volumes are checked.
+  struct Part {
+    std::string name;
+    std::vector<std::array<int, 3>> triangles;
+  };
+  std::vector<Part> closed_parts;
+  std::optional<io::PmlModel> pml;             // Scene and Pml forms
+  std::optional<LoadedScene> scene;            // Scene form (geometry refined as the scene says)
+  std::string lml_path;                        // the loads to rewrite: the scene's, or the .lml beside a PML
+  std::string extension;                       // Surface form: the file's extension (".obj", ...)
+  std::vector<std::string> notes;
+};
+
+struct RegisterTarget {
+  std::string path;
+  io::Surface surface;
+  std::optional<registration::AnatomicalAxes> axes;
+  std::string axes_code;
+  std::vector<std::string> notes;              // what reading and the repairs did
+};
+
+struct RegisterInputs {
+  RegisterTemplate templ;
+  RegisterTarget target;
+};
+
+// Reads a template: a scene (.yaml/.yml: its PML; the diaphragm is measures.diaphragm and the
+// axes measures.superior/left), a PML model (the diaphragm is the component whose name contains
+// "diaphragm", any case) or any surface io::read_surface reads (all of it is the diaphragm, or the
+// region named `diaphragm`). `diaphragm` and `axes_code` ("" = as above) override. A component
+// without triangles of its own (CamiTK's node lists) takes the triangles among its particles.
+// io::InputError for a template without a diaphragm, an ambiguous one, or an unknown axes code.
+RegisterTemplate load_template(const std::string& path, const std::string& axes_code = "",
+                               const std::string& diaphragm = "");
+// A plain surface as a template (all of it the diaphragm), for callers that hold one in memory.
+RegisterTemplate template_from_surface(const io::Surface& surface, const std::string& name,
+                                       const std::string& axes_code = "");
+
+// Reads a target surface (any format, PML too), welds bit-identical vertices, drops degenerate
+// and repeated faces (repeats would hide the target's boundary), then applies `repairs` (the
+// `phrenic convert --repair` list; thoracic-face uses the target's superior axis).
+// io::InputError for an unusable file, no triangle of positive area, or all points on a line.
+RegisterTarget load_target(const std::string& path, const std::string& axes_code = "",
+                           const std::vector<std::string>& repairs = {});
+RegisterTarget target_from_surface(const io::Surface& surface, const std::string& name,
+                                   const std::string& axes_code = "");
+
+struct RegisterOptions {
+  bool similarity = false;                     // estimate a uniform scale too
+  registration::RigidOptions rigid;            // axes and similarity are filled in from the inputs
+  registration::NonrigidOptions nonrigid;
+  registration::CarryOptions carry;
+  CompareOptions residuals;                    // statistics of the residual distances
+  bool self_intersections = true;              // count them before and after (the costliest check)
+  int threads = 0;                             // 0: every core
+};
+
+// What the quality checks measure on one configuration of the template.
+struct MeshQuality {
+  int self_intersections = -1;                 // intersecting pairs of triangles; -1: not checked
+  double min_triangle_quality = 0;             // 4√3·area / Σ edge² (1: equilateral), over triangles of positive area
+  int poor_triangles = 0;                      // quality below 0.1
+  std::vector<std::pair<std::string, double>> volumes_mm3;   // per closed part
+};
+
+struct RegisterTimings {
+  double read_s = 0;                           // loading the inputs (set by the caller)
+  double rigid_s = 0, nonrigid_s = 0, carry_s = 0, residuals_s = 0, quality_s = 0;
+  double total_s = 0;                          // register_template() as a whole
+};
+
+struct RegisterResult {
+  bool ok = false;                             // every quality check passed
+  std::vector<std::string> failures;           // why not ok, one line each
+  std::vector<std::string> warnings;
+  registration::RigidResult rigid;
+  registration::NonrigidResult nonrigid;
+  std::vector<Eigen::Vector3d> rigid_positions;   // the template moved by the similarity, T's order
+  std::vector<Eigen::Vector3d> positions;         // registered, T's order
+  std::vector<double> residual;                // per vertex: distance to the target (mm), −1 off the diaphragm
+  int carry_centres = 0;
+  CompareResult residuals;                     // registered diaphragm → target, both ways
+  CompareResult residuals_rigid;               // the same after the similarity alone
+  MeshQuality before, after;                   // the template (rigidly moved) and the registered model
+  int flipped_triangles = 0;                   // normal reversed against the rigidly moved template
+  RegisterTimings timings;
+};
+
+// Runs the stage. io::InputError when the target does not overlap the template's diaphragm (the
+// rigid alignment finds no correspondences); std::runtime_error when matching fails. A result
+// with ok == false (a quality check failed) is returned, not thrown: write_registration() then
+// writes only registration.json.
+RegisterResult register_template(const RegisterInputs& inputs, const RegisterOptions& options = {});
+
+// registration.json: inputs, rigid transform, iterations, rms histories, residuals, quality
+// before and after, timings (keys in docs/registration.md).
+nlohmann::json registration_json(const RegisterInputs& inputs, const RegisterOptions& options,
+                                 const RegisterResult& result);
+
+// The registered model in the template's form, as files in `folder` (which must exist):
+// registered.vtp always; registered.pml (+ registered.yaml for a scene, registered.lml when the
+// template has loads); registered.<ext> for a surface. Returns the names written.
+// io::InputError when the scene cannot be carried over (a boundary held on some axes only, under
+// a rotation that does not map coordinate axes onto coordinate axes).
+std::vector<std::string> write_registered_model(const std::string& folder, const RegisterInputs& inputs,
+                                                const RegisterResult& result);
+
+// The whole output: the files written to a hidden folder in out_dir (a temporary folder when
+// out_dir is empty: the scene is still written and compiled, then removed), a scene template's
+// registered.yaml loaded and compiled (the result goes into the JSON, a failure makes the result
+// not ok), and everything moved into out_dir only when the result is ok; otherwise only
+// registration.json is written there. Returns registration.json's content; result.ok may turn false.
+nlohmann::json write_registration(const std::string& out_dir, const RegisterInputs& inputs,
+                                  const RegisterOptions& options, RegisterResult& result);
+
+}  // namespace phrenic::pipeline
