@@ -16,46 +16,77 @@ namespace {
 
 using Eigen::Vector3d;
 
-// A triangle is "thin" when its area is tiny against its longest edge (sin of its largest angle
-// below about 1e-3, or zero area): the region tests of the fast path lose accuracy there.
+// A triangle is "thin" when its area is small against its longest edge (the sine of its largest
+// angle below about 1e-2, or zero area): the fast path's dot-product region tests and its
+// normal lose accuracy there (the normal of a sliver of height w and length L is only known to
+// about eps·L/w in double), so thin triangles take the exact path below.
 bool is_thin(const Vector3d& a, const Vector3d& b, const Vector3d& c) {
   const double l2 = std::max({(b - a).squaredNorm(), (c - b).squaredNorm(), (a - c).squaredNorm()});
-  return (b - a).cross(c - a).squaredNorm() <= 1e-6 * l2 * l2;
+  return (b - a).cross(c - a).squaredNorm() <= 1e-4 * l2 * l2;
 }
+
+// The thin path computes in quadruple precision (GCC's __float128, in software; thin triangles
+// are rare), where the differences of double coordinates are exact and the normal is good to
+// far below a double's rounding even for a sliver of height 1e-9 mm. Squared distances are
+// compared, so no square root is needed.
+#ifdef __SIZEOF_FLOAT128__
+using Wide = __float128;
+#else
+using Wide = long double;
+#endif
+
+struct WideVector {
+  Wide x, y, z;
+  WideVector operator-(const WideVector& o) const { return {x - o.x, y - o.y, z - o.z}; }
+  WideVector operator+(const WideVector& o) const { return {x + o.x, y + o.y, z + o.z}; }
+  WideVector operator*(Wide s) const { return {x * s, y * s, z * s}; }
+  Wide dot(const WideVector& o) const { return x * o.x + y * o.y + z * o.z; }
+  WideVector cross(const WideVector& o) const { return {y * o.z - z * o.y, z * o.x - x * o.z, x * o.y - y * o.x}; }
+};
+
+WideVector wide(const Vector3d& v) { return {Wide(v.x()), Wide(v.y()), Wide(v.z())}; }
+Vector3d narrow(const WideVector& v) { return {double(v.x), double(v.y), double(v.z)}; }
+
+struct WidePoint {
+  WideVector point;
+  Feature feature;
+};
 
 // The point of segment [a, b] closest to p (a zero-length segment is its point).
 // `at_a`, `at_b`, `inside` are the features reported for the three outcomes.
-TrianglePoint closest_on_segment(const Vector3d& p, const Vector3d& a, const Vector3d& b, Feature at_a,
-                                 Feature at_b, Feature inside) {
-  const Vector3d ab = b - a;
-  const double len2 = ab.squaredNorm();
-  const double t = len2 > 0 ? (p - a).dot(ab) / len2 : 0.0;
+WidePoint closest_on_segment(const WideVector& p, const WideVector& a, const WideVector& b, Feature at_a,
+                             Feature at_b, Feature inside) {
+  const WideVector ab = b - a;
+  const Wide len2 = ab.dot(ab);
+  const Wide t = len2 > 0 ? (p - a).dot(ab) / len2 : Wide(0);
   if (t <= 0) return {a, at_a};
   if (t >= 1) return {b, at_b};
-  return {a + t * ab, inside};
+  return {a + ab * t, inside};
 }
 
-// The robust path, for thin triangles: the best of the three edges and, when p projects inside
-// the triangle, the projection. Any misjudged "inside" near an edge is covered by that edge.
-TrianglePoint closest_on_thin_triangle(const Vector3d& p, const Vector3d& a, const Vector3d& b,
-                                       const Vector3d& c) {
-  TrianglePoint best = closest_on_segment(p, a, b, Feature::VertexA, Feature::VertexB, Feature::EdgeAB);
-  double best_d2 = (p - best.point).squaredNorm();
-  const auto consider = [&](const TrianglePoint& candidate) {
-    const double d2 = (p - candidate.point).squaredNorm();
+// The thin path: the best of the three edges and, when p projects inside the triangle, the
+// projection. Any misjudged "inside" near an edge is covered by that edge.
+TrianglePoint closest_on_thin_triangle(const Vector3d& pd, const Vector3d& ad, const Vector3d& bd,
+                                       const Vector3d& cd) {
+  const WideVector p = wide(pd), a = wide(ad), b = wide(bd), c = wide(cd);
+  WidePoint best = closest_on_segment(p, a, b, Feature::VertexA, Feature::VertexB, Feature::EdgeAB);
+  Wide best_d2 = (p - best.point).dot(p - best.point);
+  const auto consider = [&](const WidePoint& candidate) {
+    const WideVector d = p - candidate.point;
+    const Wide d2 = d.dot(d);
     if (d2 < best_d2) best = candidate, best_d2 = d2;
   };
   consider(closest_on_segment(p, b, c, Feature::VertexB, Feature::VertexC, Feature::EdgeBC));
   consider(closest_on_segment(p, c, a, Feature::VertexC, Feature::VertexA, Feature::EdgeCA));
-  const Vector3d n = (b - a).cross(c - a);
-  const double n2 = n.squaredNorm();
+  const WideVector n = (b - a).cross(c - a);
+  const Wide n2 = n.dot(n);
   if (n2 > 0) {
-    const Vector3d q = p - ((p - a).dot(n) / n2) * n;
+    const WideVector q = p - n * ((p - a).dot(n) / n2);
     const bool inside = (b - a).cross(q - a).dot(n) >= 0 && (c - b).cross(q - b).dot(n) >= 0 &&
                         (a - c).cross(q - c).dot(n) >= 0;
     if (inside) consider({q, Feature::Face});
   }
-  return best;
+  return {narrow(best.point), best.feature};
 }
 
 // The fast path (Ericson, Real-Time Collision Detection §5.1.5): classify p into the Voronoi
@@ -202,12 +233,12 @@ SurfaceDistance::SurfaceDistance(const io::Surface& surface) {
 }
 
 // Makes the node for triangles order[begin, end) and returns its index: the range is split at
-// the median centroid along its longest extent (a single triangle is both children).
+// the median centroid along its longest extent.
 int SurfaceDistance::build(const std::vector<Vector3d>& vertices, std::vector<int>& order,
                            const std::vector<Vector3d>& centroids, int begin, int end) {
   const int index = int(nodes_.size());
   nodes_.emplace_back();
-  const int mid = end - begin >= 2 ? begin + (end - begin) / 2 : end;
+  const int mid = begin + (end - begin + 1) / 2;
   if (end - begin >= 2) {
     Eigen::AlignedBox3d extent;
     for (int i = begin; i < end; ++i) extent.extend(centroids[order[i]]);
@@ -216,9 +247,19 @@ int SurfaceDistance::build(const std::vector<Vector3d>& vertices, std::vector<in
     std::nth_element(order.begin() + begin, order.begin() + mid, order.begin() + end,
                      [&](int s, int t) { return centroids[s][axis] < centroids[t][axis]; });
   }
-  const int ranges[2][2] = {{begin, mid}, {end - begin >= 2 ? mid : begin, end}};
+  const int ranges[2][2] = {{begin, mid}, {mid, end}};
   for (int side = 0; side < 2; ++side) {
     const int b = ranges[side][0], e = ranges[side][1];
+    Node& node = nodes_[index];
+    if (b == e) {  // the empty second half of a one-triangle surface: a box nothing is near
+      node.child[side] = 0;
+      node.count[side] = 0;
+      for (int k = 0; k < 3; ++k) {
+        node.lo[side][k] = std::numeric_limits<float>::infinity();
+        node.hi[side][k] = -std::numeric_limits<float>::infinity();
+      }
+      continue;
+    }
     Eigen::AlignedBox3d box;
     for (int i = b; i < e; ++i)
       for (int v : corners_[order[i]]) box.extend(vertices[v]);
@@ -226,28 +267,31 @@ int SurfaceDistance::build(const std::vector<Vector3d>& vertices, std::vector<in
     if (e - b <= kLeafSize) {
       child = int(triangles_.size());
       count = e - b;
-      for (int i = b; i < e; ++i) {
-        const auto& f = corners_[order[i]];
-        const Vector3d &pa = vertices[f[0]], &pb = vertices[f[1]], &pc = vertices[f[2]];
-        const bool thin = is_thin(pa, pb, pc);
-        const Vector3d normal = thin ? Vector3d::Zero() : Vector3d((pb - pa).cross(pc - pa).normalized());
-        const Vector3d centroid = (pa + pb + pc) / 3;
-        const double radius = std::sqrt(std::max({(pa - centroid).squaredNorm(), (pb - centroid).squaredNorm(),
-                                                  (pc - centroid).squaredNorm()}));
-        triangles_.push_back({pa, pb, pc, normal, centroid, normal.dot(centroid), radius, order[i], thin});
-      }
+      for (int i = b; i < e; ++i) triangles_.push_back(make_triangle(vertices, order[i]));
     } else {
       child = build(vertices, order, centroids, b, e);
     }
-    Node& node = nodes_[index];  // build() may have grown nodes_
-    node.child[side] = child;
-    node.count[side] = count;
+    Node& built = nodes_[index];  // build() may have grown nodes_
+    built.child[side] = child;
+    built.count[side] = count;
     for (int k = 0; k < 3; ++k) {
-      node.lo[side][k] = float_below(box.min()[k]);
-      node.hi[side][k] = float_above(box.max()[k]);
+      built.lo[side][k] = float_below(box.min()[k]);
+      built.hi[side][k] = float_above(box.max()[k]);
     }
   }
   return index;
+}
+
+// The leaf record of triangle t: its corners and the data of its distance lower bound.
+SurfaceDistance::Triangle SurfaceDistance::make_triangle(const std::vector<Vector3d>& vertices, int t) const {
+  const auto& f = corners_[t];
+  const Vector3d &a = vertices[f[0]], &b = vertices[f[1]], &c = vertices[f[2]];
+  const bool thin = is_thin(a, b, c);
+  const Vector3d normal = thin ? Vector3d::Zero() : Vector3d((b - a).cross(c - a).normalized());
+  const Vector3d centroid = (a + b + c) / 3;
+  const double radius = std::sqrt(std::max(
+      {(a - centroid).squaredNorm(), (b - centroid).squaredNorm(), (c - centroid).squaredNorm()}));
+  return {a, b, c, normal, centroid, normal.dot(centroid), radius, t, thin};
 }
 
 // Pseudo-normals (Bærentzen & Aanæs 2005): the sign of (p − q)·N at the closest point q is right

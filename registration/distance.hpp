@@ -66,7 +66,8 @@ class SurfaceDistance {
   // A node stores both children's boxes, so one fetch (one 64-byte cache line) decides which
   // child to visit first. The boxes are floats rounded outwards: they still contain their
   // triangles, so pruning stays exact. child[i] indexes nodes_ when count[i] == 0, else it is
-  // the first of count[i] leaf triangles.
+  // the first of count[i] leaf triangles (an empty side, in a one-triangle surface, has a box
+  // at infinity).
   struct Node {
     float lo[2][3], hi[2][3];
     int child[2];
@@ -86,6 +87,7 @@ class SurfaceDistance {
   };
   int build(const std::vector<Eigen::Vector3d>& vertices, std::vector<int>& order,
             const std::vector<Eigen::Vector3d>& centroids, int begin, int end);
+  Triangle make_triangle(const std::vector<Eigen::Vector3d>& vertices, int t) const;
   void compute_pseudo_normals(const io::Surface& surface);
   void test_triangle(int slot, const Eigen::Vector3d& p, Closest& best, double& best_d2) const;
   void search(const Eigen::Vector3d& p, Closest& best, double& best_d2) const;
