@@ -22,7 +22,7 @@ using M3 = Eigen::Matrix3d;
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kCloseEigenvalues = 0.8;   // smaller / larger above this: the axes may swap
 constexpr int kTrialIterations = 8;         // ICP steps each principal-axes candidate gets
-constexpr int kTrialSamples = 2000;         // samples a candidate's trial uses at most
+constexpr int kTrialSamples = 1000;         // samples a candidate's trial uses at most
 constexpr double kDamping = 1e-9;           // relative Tikhonov term: undetermined motions stay put
 
 // ---- geometry of one surface -----------------------------------------------------------------

@@ -7,7 +7,7 @@
 //    orthonormalised from superior and left) onto the target's ("anatomical axes");
 //  - otherwise principal axes of the area-weighted covariances: the 4 proper sign choices, and the
 //    axis permutations where two eigenvalues of a surface are within a ratio of 0.8 (up to 24
-//    candidates); each runs 8 ICP iterations on at most 2000 of the samples, and the one whose K
+//    candidates); each runs 8 ICP iterations on at most 1000 of the samples, and the one whose K
 //    smallest residuals have the lowest RMS is kept, K half the most correspondences any
 //    candidate found, a rejected sample counting as max_distance_mm ("principal axes (best of N)").
 // Stage 2, ICP: the moving surface's vertices (all of those on a triangle of positive area, or a
