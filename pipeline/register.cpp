@@ -363,8 +363,6 @@ RegisterTarget target_from_surface(const io::Surface& surface, const std::string
 
 // ---- the stage -------------------------------------------------------------------------------
 
-namespace {
-
 MeshQuality measure_quality(const RegisterTemplate& t, const std::vector<Vector3d>& x, bool self_intersections) {
   MeshQuality q;
   q.min_triangle_quality = 1;
@@ -386,23 +384,23 @@ MeshQuality measure_quality(const RegisterTemplate& t, const std::vector<Vector3
   return q;
 }
 
-// Triangles whose normal turned by more than 90° against the rigidly moved template (a triangle
-// that collapsed to zero area counts too). Returns the count; `first` gets a few indices.
-int flipped(const std::vector<Tri>& tris, const std::vector<Vector3d>& before, const std::vector<Vector3d>& after,
-            std::vector<int>& first) {
+int flipped_triangles(const RegisterTemplate& t, const std::vector<Vector3d>& before, const std::vector<Vector3d>& after,
+                      std::vector<int>* first) {
   int count = 0;
-  for (size_t f = 0; f < tris.size(); ++f) {
-    const auto& t = tris[f];
-    const Vector3d n0 = (before[t[1]] - before[t[0]]).cross(before[t[2]] - before[t[0]]);
+  for (size_t f = 0; f < t.surface.triangles.size(); ++f) {
+    const auto& tri = t.surface.triangles[f];
+    const Vector3d n0 = (before[tri[1]] - before[tri[0]]).cross(before[tri[2]] - before[tri[0]]);
     if (!(n0.norm() > 0)) continue;
-    const Vector3d n1 = (after[t[1]] - after[t[0]]).cross(after[t[2]] - after[t[0]]);
+    const Vector3d n1 = (after[tri[1]] - after[tri[0]]).cross(after[tri[2]] - after[tri[0]]);
     if (!(n0.dot(n1) > 0)) {
       ++count;
-      if (first.size() < 10) first.push_back(int(f));
+      if (first && first->size() < 10) first->push_back(int(f));
     }
   }
   return count;
 }
+
+namespace {
 
 std::string index_list(const std::vector<int>& v) {
   std::string s;
@@ -412,6 +410,18 @@ std::string index_list(const std::vector<int>& v) {
 
 io::Surface diaphragm_at(const RegisterTemplate& t, const std::vector<Vector3d>& x) {
   return sub_surface(x, t.diaphragm_triangles, nullptr);
+}
+
+// Midpoint subdivision until the surface has at least `min_vertices` vertices (at most 4 levels);
+// the first vertices stay the surface's own. Returns the levels applied.
+int refine_to(io::Surface& s, int min_vertices) {
+  int levels = 0;
+  while (int(s.vertices.size()) < min_vertices && levels < 4) {
+    std::vector<std::array<int, 2>> parents;
+    sim::subdivide(s.vertices, {&s.triangles}, {}, parents);
+    ++levels;
+  }
+  return levels;
 }
 
 // The displacement known on the whole diaphragm, not only at its vertices: the midpoint of every
@@ -440,9 +450,12 @@ RegisterResult register_template(const RegisterInputs& in, const RegisterOptions
   RegisterResult r;
   const std::vector<Vector3d>& x0 = T.surface.vertices;
 
-  // Stage 1: rigid (or similarity) alignment of the diaphragm onto the target.
+  // Stage 1: rigid (or similarity) alignment of the diaphragm onto the target. A coarse diaphragm
+  // is matched refined (midpoint subdivision: the same surface with more vertices, its own first).
   auto t0 = std::chrono::steady_clock::now();
-  const io::Surface diaphragm = diaphragm_at(T, x0);
+  io::Surface diaphragm = diaphragm_at(T, x0);
+  r.match_levels = refine_to(diaphragm, opt.match_vertices);
+  r.match_vertices = int(diaphragm.vertices.size());
   const registration::SurfaceDistance target_distance(S.surface);
   registration::RigidOptions rigid = opt.rigid;
   rigid.similarity = opt.similarity;
@@ -458,7 +471,8 @@ RegisterResult register_template(const RegisterInputs& in, const RegisterOptions
 
   // Stage 2: elastic matching of the rigidly moved diaphragm.
   t0 = std::chrono::steady_clock::now();
-  const io::Surface moved = diaphragm_at(T, r.rigid_positions);
+  io::Surface moved = diaphragm;
+  for (auto& v : moved.vertices) v = r.rigid.transform.apply(v);
   registration::NonrigidOptions nonrigid = opt.nonrigid;
   nonrigid.threads = opt.threads;
   r.nonrigid = registration::match_nonrigid(moved, S.surface, target_distance, nonrigid);
@@ -471,8 +485,8 @@ RegisterResult register_template(const RegisterInputs& in, const RegisterOptions
   // Stage 3: the diaphragm's displacement carried to every other particle (after the similarity);
   // the diaphragm's particles get their matched positions exactly.
   t0 = std::chrono::steady_clock::now();
-  std::vector<Vector3d> displacement(T.diaphragm.size());
-  for (size_t k = 0; k < T.diaphragm.size(); ++k) displacement[k] = r.nonrigid.vertices[k] - moved.vertices[k];
+  std::vector<Vector3d> displacement(moved.vertices.size());
+  for (size_t k = 0; k < moved.vertices.size(); ++k) displacement[k] = r.nonrigid.vertices[k] - moved.vertices[k];
   std::vector<char> on_diaphragm(x0.size(), 0);
   for (int p : T.diaphragm) on_diaphragm[p] = 1;
   std::vector<int> others;
@@ -508,7 +522,7 @@ RegisterResult register_template(const RegisterInputs& in, const RegisterOptions
   compare.threads = opt.threads;
   const io::Surface registered = diaphragm_at(T, r.positions);
   r.residuals = compare_surfaces(registered, S.surface, compare);
-  r.residuals_rigid = compare_surfaces(moved, S.surface, compare);
+  r.residuals_rigid = compare_surfaces(diaphragm_at(T, r.rigid_positions), S.surface, compare);
   r.residual.assign(x0.size(), -1.0);
   const auto& d = r.residuals.predicted_to_reference.vertex_distance;
   for (size_t k = 0; k < T.diaphragm.size() && k < d.size(); ++k) r.residual[T.diaphragm[k]] = d[k];
@@ -519,7 +533,7 @@ RegisterResult register_template(const RegisterInputs& in, const RegisterOptions
   r.before = measure_quality(T, r.rigid_positions, opt.self_intersections);
   r.after = measure_quality(T, r.positions, opt.self_intersections);
   std::vector<int> first_flipped;
-  r.flipped_triangles = flipped(T.surface.triangles, r.rigid_positions, r.positions, first_flipped);
+  r.flipped_triangles = flipped_triangles(T, r.rigid_positions, r.positions, &first_flipped);
   if (r.flipped_triangles > 0)
     r.failures.push_back(std::to_string(r.flipped_triangles) + " triangle(s) flipped (first: " + index_list(first_flipped) + ")");
   if (r.after.self_intersections > r.before.self_intersections)
@@ -608,7 +622,9 @@ json registration_json(const RegisterInputs& in, const RegisterOptions& opt, con
                 {"rms_mm", r.rigid.rms_mm},
                 {"rms_history_mm", r.rigid.rms_history},
                 {"correspondences", r.rigid.correspondences}};
-  j["nonrigid"] = {{"steps", r.nonrigid.steps},
+  j["nonrigid"] = {{"matched_vertices", r.match_vertices},
+                   {"subdivisions", r.match_levels},
+                   {"steps", r.nonrigid.steps},
                    {"solver_iterations", r.nonrigid.solver_iterations},
                    {"stiffness", opt.nonrigid.stiffness},
                    {"rms_history_mm", r.nonrigid.rms_history},
@@ -756,7 +772,7 @@ void resolve_box(YAML::Node node, const sim::GeometrySpec& g, const sim::Selecti
 // The scene rewritten for the registered geometry: its PML (and loads) replaced, selections by
 // box resolved to ids, direction vectors rotated. Everything else is kept as the template says.
 std::string registered_scene(const RegisterTemplate& t, const Eigen::Matrix3d& rot, const std::string& target,
-                             bool with_lml) {
+                             bool with_lml, const sim::Model* template_model) {
   const LoadedScene& scene = *t.scene;
   const sim::SceneSpec& spec = scene.spec;
   const sim::GeometrySpec& g = spec.geometry;
@@ -769,10 +785,26 @@ std::string registered_scene(const RegisterTemplate& t, const Eigen::Matrix3d& r
     for (const auto& region : spec.stiffness) resolve_box(stiffness[region.name]["where"], g, region.where);
   if (YAML::Node fibres = root["fibres"]) {
     if (YAML::Node gen = fibres["generate"]; gen && spec.fibres && spec.fibres->generate) {
-      const auto& sg = *spec.fibres->generate;
-      gen["axis"] = vector_node(rot * sg.axis);
-      resolve_box(gen["insertion"], g, sg.insertion);
-      if (sg.exclude) resolve_box(gen["exclude"], g, *sg.exclude);
+      if (template_model) {
+        // Fibres found by their direction in the template's shape are the template's muscle: they
+        // are carried over as the explicit pairs the template compiles to, not searched for again.
+        YAML::Node pairs(YAML::NodeType::Sequence);
+        for (const auto& e : template_model->fibres.ends) {
+          YAML::Node pair(YAML::NodeType::Sequence);
+          pair.push_back(template_model->ids[e[0]]);
+          pair.push_back(template_model->ids[e[1]]);
+          pair.SetStyle(YAML::EmitterStyle::Flow);
+          pairs.push_back(pair);
+        }
+        pairs.SetStyle(YAML::EmitterStyle::Flow);
+        fibres.remove("generate");
+        fibres["pairs"] = pairs;
+      } else {
+        const auto& sg = *spec.fibres->generate;
+        gen["axis"] = vector_node(rot * sg.axis);
+        resolve_box(gen["insertion"], g, sg.insertion);
+        if (sg.exclude) resolve_box(gen["exclude"], g, *sg.exclude);
+      }
     }
     if (YAML::Node scales = fibres["activation_scale"]; scales && spec.fibres)
       for (size_t i = 0; i < scales.size() && i < spec.fibres->activation_scale.size(); ++i)
@@ -808,7 +840,8 @@ std::string registered_scene(const RegisterTemplate& t, const Eigen::Matrix3d& r
   YAML::Emitter out;
   out << root;
   return "# " + spec.name + " registered onto " + target + " by phrenic register (see registration.json).\n"
-         "# Selections given by boxes in the template's frame are resolved to ids; directions rotated.\n" +
+         "# Selections given by boxes are resolved to ids, generated fibres to pairs (both hold in the\n"
+         "# template's frame and shape only); direction vectors are rotated.\n" +
          std::string(out.c_str()) + "\n";
 }
 
@@ -856,8 +889,15 @@ std::vector<std::string> write_registered_model(const std::string& folder, const
     written.push_back("registered.lml");
   }
   if (T.form == TemplateForm::Scene) {
+    std::optional<sim::Model> compiled;
+    try {
+      compiled = sim::compile(T.scene->spec);
+    } catch (const sim::CompileError&) {
+      // the template itself does not compile: its fibres stay a generator (compile_check reports it)
+    }
     write_file_atomically((dir / "registered.yaml").string(),
-                          registered_scene(T, rot, fs::path(in.target.path).filename().string(), !T.lml_path.empty()));
+                          registered_scene(T, rot, fs::path(in.target.path).filename().string(), !T.lml_path.empty(),
+                                           compiled ? &*compiled : nullptr));
     written.push_back("registered.yaml");
   }
   if (T.form == TemplateForm::Surface && T.extension != ".vtp" && kWritable.count(T.extension)) {

@@ -97,7 +97,12 @@ struct RegisterOptions {
   registration::RigidOptions rigid;            // axes and similarity are filled in from the inputs
   registration::NonrigidOptions nonrigid;
   registration::CarryOptions carry;
-  CompareOptions residuals;                    // statistics of the residual distances
+  // A diaphragm with fewer vertices is matched refined by midpoint subdivision (the same surface,
+  // more samples for the ICPs; at most 4 levels). Its own vertices take their refined match.
+  int match_vertices = 500;
+  // Statistics of the residual distances; 0.25 samples per mm² (25 000 on a diaphragm) is plenty
+  // for the statistics and keeps them from dominating the run time.
+  CompareOptions residuals = [] { CompareOptions o; o.density_per_mm2 = 0.25; return o; }();
   bool self_intersections = true;              // count them before and after (the costliest check)
   int threads = 0;                             // 0: every core
 };
@@ -125,6 +130,8 @@ struct RegisterResult {
   std::vector<Eigen::Vector3d> rigid_positions;   // the template moved by the similarity, T's order
   std::vector<Eigen::Vector3d> positions;         // registered, T's order
   std::vector<double> residual;                // per vertex: distance to the target (mm), −1 off the diaphragm
+  int match_levels = 0;                        // subdivisions of the diaphragm for matching
+  int match_vertices = 0;                      // its vertices as matched
   int carry_centres = 0;
   CompareResult residuals;                     // registered diaphragm → target, both ways
   CompareResult residuals_rigid;               // the same after the similarity alone
@@ -132,6 +139,16 @@ struct RegisterResult {
   int flipped_triangles = 0;                   // normal reversed against the rigidly moved template
   RegisterTimings timings;
 };
+
+// The quality checks on one configuration x of the template (its vertex order): triangle quality
+// over the template's triangles of positive area, volumes of its closed parts, and (when asked)
+// the pairs of intersecting triangles (io::validate).
+MeshQuality measure_quality(const RegisterTemplate& t, const std::vector<Eigen::Vector3d>& x, bool self_intersections);
+
+// How many of the template's triangles turned over (normal reversed, or collapsed) from `before`
+// to `after`; `first` (when given) receives up to ten of their indices.
+int flipped_triangles(const RegisterTemplate& t, const std::vector<Eigen::Vector3d>& before,
+                      const std::vector<Eigen::Vector3d>& after, std::vector<int>* first = nullptr);
 
 // Runs the stage. io::InputError when the target does not overlap the template's diaphragm (the
 // rigid alignment finds no correspondences); std::runtime_error when matching fails. A result

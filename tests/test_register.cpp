@@ -1,0 +1,762 @@
+// The registration stage: the thin-plate carry (Carry*), the whole stage on synthetic ground truth
+// and on the authors' data, the registered model in each template form, and the command line
+// (Register*).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <random>
+
+#include "io/pml.hpp"
+#include "io/surface_io.hpp"
+#include "io/vtk.hpp"
+#include "pipeline/register.hpp"
+#include "pipeline/scene.hpp"
+#include "pipeline/simulate.hpp"
+#include "registration/carry.hpp"
+#include "sim/model.hpp"
+#include "test_util.hpp"
+
+namespace fs = std::filesystem;
+using namespace phrenic;
+using Eigen::Matrix3d;
+using Eigen::Vector3d;
+using registration::carry_displacement;
+using registration::CarryOptions;
+
+namespace {
+
+// ---- a deterministic generator (no std:: distributions: the same numbers everywhere) ----------
+
+struct Random {
+  std::uint64_t state;
+  explicit Random(std::uint64_t seed) : state(seed * 0x9E3779B97F4A7C15ull + 1) {}
+  double uniform() {   // [0, 1)
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return double(state >> 11) * 0x1.0p-53;
+  }
+  double normal() {
+    const double u = std::max(uniform(), 1e-300), v = uniform();
+    return std::sqrt(-2 * std::log(u)) * std::cos(2 * M_PI * v);
+  }
+  Vector3d in_box(double half) { return {half * (2 * uniform() - 1), half * (2 * uniform() - 1), half * (2 * uniform() - 1)}; }
+};
+
+std::vector<Vector3d> random_points(int n, double half, std::uint64_t seed) {
+  Random r(seed);
+  std::vector<Vector3d> p(n);
+  for (auto& x : p) x = r.in_box(half);
+  return p;
+}
+
+// ---- a synthetic diaphragm: two domes over an elliptic footprint -------------------------------
+
+double dome_height(double x, double y) {
+  return 55 * std::exp(-((x + 55) * (x + 55) / 4900 + y * y / 3600)) +
+         45 * std::exp(-((x - 55) * (x - 55) / 4900 + y * y / 3600)) + 0.002 * x * y;
+}
+
+// A height-field mesh of the domes over the ellipse (x/a)² + (y/b)² ≤ 1, on a square grid of
+// `spacing` rotated by `turn` radians and shifted by `shift` (so that two meshes of the same
+// surface do not share vertices).
+io::Surface dome_mesh(double spacing, double a = 140, double b = 100, double turn = 0, Eigen::Vector2d shift = {0, 0}) {
+  io::Surface s;
+  const int n = int(std::ceil(1.5 * std::max(a, b) / spacing));
+  std::vector<std::vector<int>> id(2 * n + 1, std::vector<int>(2 * n + 1, -1));
+  const double c = std::cos(turn), sn = std::sin(turn);
+  for (int i = -n; i <= n; ++i)
+    for (int j = -n; j <= n; ++j) {
+      const double u = i * spacing + shift.x(), v = j * spacing + shift.y();
+      const double x = c * u - sn * v, y = sn * u + c * v;
+      if ((x / a) * (x / a) + (y / b) * (y / b) > 1) continue;
+      id[i + n][j + n] = int(s.vertices.size());
+      s.vertices.emplace_back(x, y, dome_height(x, y));
+    }
+  for (int i = 0; i < 2 * n; ++i)
+    for (int j = 0; j < 2 * n; ++j) {
+      const int p = id[i][j], q = id[i + 1][j], r = id[i + 1][j + 1], t = id[i][j + 1];
+      if (p >= 0 && q >= 0 && r >= 0) s.triangles.push_back({p, q, r});
+      if (p >= 0 && r >= 0 && t >= 0) s.triangles.push_back({p, r, t});
+    }
+  return s;
+}
+
+// The known motion: a smooth deformation of at most 20 mm, then a rotation and a translation.
+// The deformation, like the non-rigid stage's own tests: two bumps along the surface's normal
+// (+14 and −10 mm before scaling) and a slow field of sines (a few mm, every direction). A smooth
+// surface sliding along itself cannot be seen by closest points, so no registration recovers a
+// large tangential field (docs/registration.md: 5.5 mm mean error for ±8 mm of slip).
+struct Truth {
+  Matrix3d rotation = Eigen::AngleAxisd(25 * M_PI / 180, Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  Vector3d translation{40, -30, 120};
+  double amplitude = 1;   // scales the deformation so that its largest norm on the template is 20 mm
+  Vector3d deformation(const Vector3d& x) const {
+    auto bump = [&](double cx, double cy, double sigma) {
+      return std::exp(-((x.x() - cx) * (x.x() - cx) + (x.y() - cy) * (x.y() - cy)) / (2 * sigma * sigma));
+    };
+    const double h = 1e-4;
+    const Vector3d normal = Vector3d(-(dome_height(x.x() + h, x.y()) - dome_height(x.x() - h, x.y())) / (2 * h),
+                                     -(dome_height(x.x(), x.y() + h) - dome_height(x.x(), x.y() - h)) / (2 * h), 1)
+                                .normalized();
+    const Vector3d slow(3 * std::sin(x.y() / 130 + 0.3), 2 * std::cos(x.x() / 130), 3 * std::sin(x.x() / 65));
+    return amplitude * ((14 * bump(30, -20, 35) - 10 * bump(-45, 30, 30)) * normal + slow);
+  }
+  Vector3d deformed(const Vector3d& x) const { return x + deformation(x); }   // before the rigid motion
+  Vector3d rigid(const Vector3d& x) const { return rotation * x + translation; }
+  Vector3d apply(const Vector3d& x) const { return rigid(deformed(x)); }
+};
+
+Truth truth_for(const io::Surface& templ, double largest_mm = 20) {
+  Truth t;
+  double largest = 0;
+  for (const auto& x : templ.vertices) largest = std::max(largest, t.deformation(x).norm());
+  t.amplitude = largest_mm / largest;
+  return t;
+}
+
+io::Surface moved(io::Surface s, const Truth& t) {
+  for (auto& x : s.vertices) x = t.apply(x);
+  return s;
+}
+
+// Drops the triangles of `s` that `drop` says to, and the vertices left unused.
+template <typename F>
+io::Surface keep_triangles(const io::Surface& s, F drop) {
+  io::Surface out;
+  std::vector<int> slot(s.vertices.size(), -1);
+  for (const auto& t : s.triangles) {
+    if (drop(t)) continue;
+    std::array<int, 3> u;
+    for (int k = 0; k < 3; ++k) {
+      if (slot[t[k]] < 0) {
+        slot[t[k]] = int(out.vertices.size());
+        out.vertices.push_back(s.vertices[t[k]]);
+      }
+      u[k] = slot[t[k]];
+    }
+    out.triangles.push_back(u);
+  }
+  return out;
+}
+
+struct Recovery {
+  double mean_mm = 0, max_mm = 0;
+  double residual_rms = 0;           // registered → target, area-weighted
+  double back_rms = 0;               // target → registered
+  double truth_rms = 0;              // registered → the noise-free, complete truth
+  pipeline::RegisterResult result;
+};
+
+// Registers `templ` onto `target`, and measures the registered vertices against the truth.
+Recovery recover(const io::Surface& templ, const io::Surface& target, const Truth& truth,
+                 const pipeline::RegisterOptions& options = {}) {
+  pipeline::RegisterInputs in;
+  in.templ = pipeline::template_from_surface(templ, "template.vtp");
+  in.target = pipeline::target_from_surface(target, "target.vtp");
+  // both frames known, as a file's declared axes make them: the template's is the identity
+  in.templ.axes = registration::AnatomicalAxes{};
+  in.target.axes = registration::AnatomicalAxes{truth.rotation * Vector3d::UnitZ(), truth.rotation * Vector3d::UnitX()};
+  Recovery r;
+  r.result = pipeline::register_template(in, options);
+  for (size_t i = 0; i < templ.vertices.size(); ++i) {
+    const double e = (r.result.positions[i] - truth.apply(templ.vertices[i])).norm();
+    r.mean_mm += e / double(templ.vertices.size());
+    r.max_mm = std::max(r.max_mm, e);
+  }
+  r.residual_rms = r.result.residuals.predicted_to_reference.area_weighted.rms;
+  r.back_rms = r.result.residuals.reference_to_predicted.area_weighted.rms;
+  io::Surface registered = templ;
+  registered.vertices = r.result.positions;
+  const io::Surface exact = moved(dome_mesh(4, 151, 108, 0.3), truth);
+  r.truth_rms = pipeline::compare_surfaces(registered, exact, options.residuals).predicted_to_reference.area_weighted.rms;
+  return r;
+}
+
+std::string describe(const Recovery& r) {
+  std::ostringstream out;
+  out << "vertex error mean " << r.mean_mm << " max " << r.max_mm << " mm; residual rms " << r.residual_rms
+      << " (target→registered " << r.back_rms << ", to the truth " << r.truth_rms << ") mm; rigid "
+      << r.result.rigid.initialisation << " rms " << r.result.rigid.rms_mm << "; non-rigid " << r.result.nonrigid.steps
+      << " steps; " << r.result.timings.total_s << " s";
+  return out.str();
+}
+
+// ---- files and the command line ----------------------------------------------------------------
+
+int run_phrenic(const std::string& args, const std::string& out, const std::string& err) {
+  const int status = std::system((std::string(PHRENIC_EXE) + " " + args + " > " + out + " 2> " + err).c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream in(text);
+  for (std::string l; std::getline(in, l);) lines.push_back(l);
+  return lines;
+}
+
+fs::path fresh_dir(const std::string& name) {
+  const fs::path dir = fs::path(::testing::TempDir()) / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+nlohmann::json read_json(const fs::path& path) { return nlohmann::json::parse(test::read_file(path.string())); }
+
+const io::DataArray* array_named(const io::Surface& s, const std::string& name) {
+  for (const auto& a : s.point_data)
+    if (a.name == name) return &a;
+  return nullptr;
+}
+
+std::string samples(const std::string& name) { return std::string(PHRENIC_SAMPLES) + "/" + name; }
+
+}  // namespace
+
+// ================================================================================================
+// carry_displacement
+// ================================================================================================
+
+TEST(Carry, ReproducesAnAffineFieldEverywhere) {
+  const std::vector<Vector3d> sources = random_points(300, 100, 1);
+  Matrix3d a;
+  a << 0.1, -0.05, 0.02, 0.03, 0.08, -0.04, -0.02, 0.01, -0.06;
+  const Vector3d b(5, -3, 7);
+  std::vector<Vector3d> d;
+  for (const auto& x : sources) d.push_back(a * x + b);
+  std::vector<Vector3d> points = random_points(500, 100, 2);
+  for (const auto& p : random_points(50, 2000, 3)) points.push_back(p);   // far outside, too
+  for (double lambda : {0.0, 1e-6, 1e-2}) {
+    CarryOptions o;
+    o.regularisation = lambda;
+    const auto f = carry_displacement(sources, d, points, o);
+    for (size_t i = 0; i < points.size(); ++i)
+      ASSERT_LT((f[i] - (a * points[i] + b)).norm(), 1e-9 * (1 + (a * points[i] + b).norm())) << "λ " << lambda << " point " << i;
+  }
+}
+
+TEST(Carry, InterpolatesTheSources) {
+  const std::vector<Vector3d> sources = random_points(200, 80, 4);
+  std::vector<Vector3d> d;
+  Random r(5);
+  for (size_t i = 0; i < sources.size(); ++i) d.push_back(10 * Vector3d(r.normal(), r.normal(), r.normal()));   // rough on purpose
+  CarryOptions exact;
+  exact.regularisation = 0;
+  const auto f = carry_displacement(sources, d, sources, exact);
+  for (size_t i = 0; i < sources.size(); ++i) EXPECT_LT((f[i] - d[i]).norm(), 1e-8) << i;
+  // the default smoothing (1e-6, relative) stays within a micrometre here
+  const auto g = carry_displacement(sources, d, sources);
+  for (size_t i = 0; i < sources.size(); ++i) EXPECT_LT((g[i] - d[i]).norm(), 1e-3) << i;
+}
+
+// A smooth field known at 400 points of a box is recovered between them, its interpolant has no
+// wiggles (differences between neighbouring points as small as the field's own), and far away it
+// tends to its affine part.
+TEST(Carry, IsSmoothBetweenTheSources) {
+  auto field = [](const Vector3d& x) {
+    return Vector3d(10 * std::sin(x.x() / 60), 8 * std::cos(x.y() / 50) * std::sin(x.z() / 70), 6 * std::sin((x.x() + x.z()) / 80));
+  };
+  const std::vector<Vector3d> sources = random_points(400, 100, 6);
+  std::vector<Vector3d> d;
+  for (const auto& x : sources) d.push_back(field(x));
+  const std::vector<Vector3d> points = random_points(400, 80, 7);
+  const auto f = carry_displacement(sources, d, points);
+  double worst = 0;
+  for (size_t i = 0; i < points.size(); ++i) worst = std::max(worst, (f[i] - field(points[i])).norm());
+  EXPECT_LT(worst, 0.5) << "of a 10 mm field";
+  // along a line through the box, steps of 1 mm change the carried field by at most its gradient
+  std::vector<Vector3d> line;
+  for (int k = -100; k <= 100; ++k) line.emplace_back(k, 0.3 * k, -0.2 * k);
+  const auto g = carry_displacement(sources, d, line);
+  for (size_t k = 1; k < line.size(); ++k) EXPECT_LT((g[k] - g[k - 1]).norm(), 0.35) << k;
+  // far away: the difference to the value at twice the distance shrinks like an affine field's
+  const std::vector<Vector3d> far = {Vector3d(1e4, 0, 0), Vector3d(2e4, 0, 0), Vector3d(3e4, 0, 0)};
+  const auto h = carry_displacement(sources, d, far);
+  const Vector3d second = h[2] - 2 * h[1] + h[0];   // zero for an affine field
+  EXPECT_LT(second.norm(), 1e-2 * (h[1] - h[0]).norm() + 1e-6);
+}
+
+TEST(Carry, CoplanarSourcesAndASingleSource) {
+  // a flat patch: the in-plane affine part is reproduced, nothing is singular
+  std::vector<Vector3d> flat;
+  for (const auto& p : random_points(100, 50, 8)) flat.emplace_back(p.x(), p.y(), 0);
+  std::vector<Vector3d> d;
+  for (const auto& x : flat) d.emplace_back(0.1 * x.x() + 1, -0.2 * x.y(), 3);
+  const auto f = carry_displacement(flat, d, {Vector3d(10, 20, 0), Vector3d(-30, 5, 40)});
+  EXPECT_LT((f[0] - Vector3d(2, -4, 3)).norm(), 1e-9);
+  EXPECT_LT((f[1] - Vector3d(-2, -1, 3)).norm(), 1e-9);   // no gradient along the normal
+  // one source: a constant field
+  const auto g = carry_displacement({Vector3d(1, 2, 3)}, {Vector3d(4, 5, 6)}, {Vector3d(-100, 0, 7)});
+  EXPECT_LT((g[0] - Vector3d(4, 5, 6)).norm(), 1e-12);
+}
+
+TEST(Carry, FarthestPointCentresAreDeterministic) {
+  const std::vector<Vector3d> sources = random_points(3000, 100, 9);
+  std::vector<Vector3d> d;
+  for (const auto& x : sources) d.emplace_back(std::sin(x.x() / 40), 0, 0.01 * x.y());
+  CarryOptions o;
+  o.max_centres = 300;
+  // repeated sources never become two centres (the system would be singular)
+  std::vector<Vector3d> twice = sources, d2 = d;
+  twice.insert(twice.end(), sources.begin(), sources.end());
+  d2.insert(d2.end(), d.begin(), d.end());
+  const std::vector<Vector3d> points = random_points(200, 120, 10);
+  const auto a = carry_displacement(sources, d, points, o);
+  const auto b = carry_displacement(sources, d, points, o);
+  const auto c = carry_displacement(twice, d2, points, o);
+  for (size_t i = 0; i < points.size(); ++i) {
+    EXPECT_EQ(test::bits(a[i].x()), test::bits(b[i].x()));
+    EXPECT_TRUE(c[i].allFinite());
+  }
+  // with room for every point as a centre, the repeats are left out and the sources interpolated
+  const std::vector<Vector3d> few(sources.begin(), sources.begin() + 200), dfew(d.begin(), d.begin() + 200);
+  std::vector<Vector3d> few_twice = few, dfew_twice = dfew;
+  few_twice.insert(few_twice.end(), few.begin(), few.end());
+  dfew_twice.insert(dfew_twice.end(), dfew.begin(), dfew.end());
+  o.max_centres = 1000;
+  const auto e = carry_displacement(few_twice, dfew_twice, few, o);
+  for (size_t i = 0; i < few.size(); ++i) EXPECT_LT((e[i] - dfew[i]).norm(), 1e-3);
+}
+
+TEST(Carry, RefusesBadInput) {
+  const std::vector<Vector3d> s = {Vector3d(0, 0, 0), Vector3d(1, 0, 0)};
+  EXPECT_THROW(carry_displacement({}, {}, s), std::invalid_argument);
+  EXPECT_THROW(carry_displacement(s, {Vector3d(0, 0, 0)}, s), std::invalid_argument);
+  EXPECT_THROW(carry_displacement(s, {Vector3d(0, 0, 0), Vector3d(NAN, 0, 0)}, s), std::invalid_argument);
+  CarryOptions o;
+  o.max_centres = 0;
+  EXPECT_THROW(carry_displacement(s, s, s, o), std::invalid_argument);
+}
+
+// ================================================================================================
+// The whole stage on synthetic ground truth
+// ================================================================================================
+
+// The template (10 mm grid, 440 vertices) registered onto the deformed and moved surface, meshed
+// on another grid (7 mm, turned and shifted, a slightly larger footprint).
+TEST(RegisterStage, RecoversAKnownMotionAndDeformation) {
+  const io::Surface templ = dome_mesh(10);
+  const Truth truth = truth_for(templ);
+  const io::Surface target = moved(dome_mesh(7, 151, 108, 0.3, {3.1, 2.3}), truth);
+  const Recovery r = recover(templ, target, truth);
+  RecordProperty("recovery", describe(r));
+  std::cout << "[ clean    ] " << describe(r) << "\n";
+  EXPECT_TRUE(r.result.ok);
+  EXPECT_LT(r.mean_mm, 2.0);
+  EXPECT_LE(r.residual_rms, 0.5);
+  EXPECT_EQ(r.result.flipped_triangles, 0);
+}
+
+// Each target vertex moved by N(0, 1 mm) on every axis. The residual is measured to the
+// noise-free truth: against the noisy target no smooth surface comes closer than the noise.
+TEST(RegisterStage, RecoversThroughNoise) {
+  const io::Surface templ = dome_mesh(10);
+  const Truth truth = truth_for(templ);
+  io::Surface target = moved(dome_mesh(7, 151, 108, 0.3, {3.1, 2.3}), truth);
+  Random noise(11);
+  for (auto& x : target.vertices) x += Vector3d(noise.normal(), noise.normal(), noise.normal());
+  const Recovery r = recover(templ, target, truth);
+  std::cout << "[ noise    ] " << describe(r) << "\n";
+  EXPECT_TRUE(r.result.ok);
+  EXPECT_LT(r.mean_mm, 2.0);
+  EXPECT_LE(r.truth_rms, 0.5);
+}
+
+// 30 % of the target's area gone (one lateral side). The residual is measured where the target is.
+TEST(RegisterStage, RecoversWithThirtyPercentOfTheTargetMissing) {
+  const io::Surface templ = dome_mesh(10);
+  const Truth truth = truth_for(templ);
+  const io::Surface full = dome_mesh(7, 151, 108, 0.3, {3.1, 2.3});
+  // the x beyond which 30 % of the area lies
+  std::vector<std::pair<double, double>> by_x;
+  double area = 0;
+  for (const auto& t : full.triangles) {
+    const auto& v = full.vertices;
+    const double a = 0.5 * (v[t[1]] - v[t[0]]).cross(v[t[2]] - v[t[0]]).norm();
+    by_x.push_back({(v[t[0]].x() + v[t[1]].x() + v[t[2]].x()) / 3, a});
+    area += a;
+  }
+  std::sort(by_x.begin(), by_x.end());
+  double kept = 0, cut = 0;
+  for (const auto& [x, a] : by_x)
+    if ((kept += a) >= 0.7 * area) {
+      cut = x;
+      break;
+    }
+  const io::Surface partial = keep_triangles(full, [&](const std::array<int, 3>& t) {
+    return (full.vertices[t[0]].x() + full.vertices[t[1]].x() + full.vertices[t[2]].x()) / 3 > cut;
+  });
+  const Recovery r = recover(templ, moved(partial, truth), truth);
+  const auto& matched = r.result.residuals.predicted_to_reference.matched;
+  std::cout << "[ partial  ] " << describe(r) << "; over the target's extent rms " << matched.rms << " mm\n";
+  EXPECT_TRUE(r.result.ok);
+  EXPECT_LT(r.mean_mm, 2.0);
+  EXPECT_LE(matched.rms, 0.5);
+  EXPECT_LE(r.back_rms, 0.5);   // every part of the target is reached
+}
+
+// The target rebuilt from 10 mm thick slices across the superior axis: terraces with risers.
+TEST(RegisterStage, RecoversFromAStaircaseOfTenMillimetreSlices) {
+  const io::Surface templ = dome_mesh(10);
+  const Truth truth = truth_for(templ);
+  io::Surface stairs = dome_mesh(2, 151, 108, 0.3, {0.7, 0.4});
+  for (auto& x : stairs.vertices) {
+    Vector3d y = truth.deformed(x);
+    y.z() = 10 * (std::floor(y.z() / 10) + 0.5);
+    x = truth.rigid(y);
+  }
+  const Recovery r = recover(templ, stairs, truth);
+  std::cout << "[ slices   ] " << describe(r) << "\n";
+  EXPECT_TRUE(r.result.ok);
+  EXPECT_LT(r.mean_mm, 2.0);
+  EXPECT_LE(r.truth_rms, 1.5);      // the steps are ±5 mm: 2.9 mm rms from the truth
+}
+
+// ================================================================================================
+// Templates in each form, and what is written
+// ================================================================================================
+
+namespace {
+
+// The diaphragm of a template as its own surface (its vertices renumbered).
+io::Surface diaphragm_surface(const pipeline::RegisterTemplate& t) {
+  io::Surface s;
+  std::map<int, int> local;
+  for (int p : t.diaphragm) {
+    local[p] = int(s.vertices.size());
+    s.vertices.push_back(t.surface.vertices[p]);
+  }
+  for (const auto& f : t.diaphragm_triangles) s.triangles.push_back({local[f[0]], local[f[1]], local[f[2]]});
+  return s;
+}
+
+// Midpoint subdivision (another mesh of the same surface).
+io::Surface subdivided(io::Surface s) {
+  std::map<std::pair<int, int>, int> mid;
+  auto m = [&](int a, int b) {
+    const auto key = std::make_pair(std::min(a, b), std::max(a, b));
+    auto it = mid.find(key);
+    if (it != mid.end()) return it->second;
+    s.vertices.push_back(0.5 * (s.vertices[a] + s.vertices[b]));
+    return mid[key] = int(s.vertices.size()) - 1;
+  };
+  std::vector<std::array<int, 3>> fine;
+  for (const auto& t : s.triangles) {
+    const int ab = m(t[0], t[1]), bc = m(t[1], t[2]), ca = m(t[2], t[0]);
+    fine.insert(fine.end(), {{t[0], ab, ca}, {ab, t[1], bc}, {ca, bc, t[2]}, {ab, bc, ca}});
+  }
+  s.triangles = fine;
+  return s;
+}
+
+const Matrix3d kTurn = Eigen::AngleAxisd(30 * M_PI / 180, Vector3d(0.2, 1, 0.4).normalized()).toRotationMatrix();
+const Vector3d kShift(-20, -500, 35);
+
+// A target in another frame: the template's diaphragm turned and shifted, its axes declared.
+pipeline::RegisterTarget turned_target(const pipeline::RegisterTemplate& t, const io::Surface& shape) {
+  io::Surface s = shape;
+  for (auto& x : s.vertices) x = kTurn * x + kShift;
+  pipeline::RegisterTarget target = pipeline::target_from_surface(s, "turned.vtp");
+  target.axes = registration::AnatomicalAxes{kTurn * t.axes->superior, kTurn * t.axes->left};
+  return target;
+}
+
+}  // namespace
+
+// The trunk registered onto its own diaphragm in another frame: every particle lands where the
+// motion puts it, boxes become ids, directions turn, and the registered scene simulates as the
+// template does (the same fibres, selections and volumes, only turned).
+TEST(RegisterStage, TheTrunkUnderARigidMotionSimulatesAsBefore) {
+  pipeline::RegisterInputs in;
+  in.templ = pipeline::load_template(samples("trunk-healthy.yaml"));
+  ASSERT_EQ(in.templ.form, pipeline::TemplateForm::Scene);
+  EXPECT_EQ(in.templ.diaphragm_name, "diaphragme");
+  EXPECT_EQ(in.templ.axes_source, "measures.superior/left");
+  in.target = turned_target(in.templ, subdivided(diaphragm_surface(in.templ)));
+  const pipeline::RegisterOptions options;
+  pipeline::RegisterResult r = pipeline::register_template(in, options);
+  ASSERT_TRUE(r.ok) << (r.failures.empty() ? "" : r.failures[0]);
+  double worst = 0;
+  for (size_t i = 0; i < r.positions.size(); ++i)
+    worst = std::max(worst, (r.positions[i] - (kTurn * in.templ.surface.vertices[i] + kShift)).norm());
+  EXPECT_LT(worst, 0.5) << "mm, over all 252 particles";
+  EXPECT_LT(Eigen::AngleAxisd(r.rigid.transform.rotation * kTurn.transpose()).angle(), 1e-3);
+
+  const fs::path dir = fresh_dir("phrenic-register-rigid-trunk");
+  const nlohmann::json j = pipeline::write_registration(dir.string(), in, options, r);
+  EXPECT_TRUE(j["ok"].get<bool>());
+  EXPECT_TRUE(j["scene"]["compiled"].get<bool>()) << j["scene"].dump();
+  EXPECT_EQ(test::file_names(dir.string()),
+            (std::vector<std::string>{"registered.pml", "registered.vtp", "registered.yaml", "registration.json"}));
+
+  // the scene file: boxes resolved to ids, generated fibres to pairs, the superior axis turned
+  const std::string yaml = test::read_file((dir / "registered.yaml").string());
+  EXPECT_NE(yaml.find("pml: registered.pml"), std::string::npos);
+  EXPECT_EQ(yaml.find("min:"), std::string::npos) << yaml;
+  EXPECT_EQ(yaml.find("generate:"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("pairs:"), std::string::npos) << yaml;
+  const pipeline::LoadedScene before = pipeline::load_scene(samples("trunk-healthy.yaml"));
+  const pipeline::LoadedScene after = pipeline::load_scene((dir / "registered.yaml").string());
+  EXPECT_LT((after.spec.measures.superior - kTurn * Vector3d::UnitY()).norm(), 1e-3);
+  const sim::Model m0 = sim::compile(before.spec), m1 = sim::compile(after.spec);
+  EXPECT_EQ(m0.fibres.ends, m1.fibres.ends);
+  EXPECT_EQ(m0.inv_mass, m1.inv_mass);   // the same particles held
+  ASSERT_EQ(m0.volumes.size(), m1.volumes.size());
+  for (size_t v = 0; v < m0.volumes.size(); ++v) EXPECT_NEAR(m1.volumes[v].rest / m0.volumes[v].rest, 1, 1e-3);
+  const auto s0 = pipeline::simulate(before, m0, {}), s1 = pipeline::simulate(after, m1, {});
+  ASSERT_TRUE(s1.status.ok()) << s1.status.message;
+  EXPECT_NEAR(s1.end_inspiration.measures.delta_V_ml, s0.end_inspiration.measures.delta_V_ml,
+              0.01 * s0.end_inspiration.measures.delta_V_ml);
+
+  // the PML keeps everything but the positions
+  const io::PmlModel p0 = io::read_pml(samples("human-trunk.pml")), p1 = io::read_pml((dir / "registered.pml").string());
+  ASSERT_EQ(p0.atom_list.size(), p1.atom_list.size());
+  for (size_t k = 0; k < p0.atom_list.size(); ++k) {
+    EXPECT_EQ(p0.atom_list[k].index, p1.atom_list[k].index);
+    EXPECT_EQ(p0.atom_list[k].properties, p1.atom_list[k].properties);
+    EXPECT_EQ(p1.atom_list[k].position, r.positions[k]);   // written with every digit
+  }
+  io::PmlModel same = p1;
+  for (size_t k = 0; k < same.atom_list.size(); ++k) same.atom_list[k].position = p0.atom_list[k].position;
+  EXPECT_EQ(io::to_pml_string(same), io::to_pml_string(p0));
+
+  // the registered surface: the template's vertex order and triangles, with the arrays
+  const io::Surface vtp = io::read_vtp((dir / "registered.vtp").string());
+  ASSERT_EQ(vtp.vertices.size(), 252u);
+  EXPECT_EQ(vtp.triangles, in.templ.surface.triangles);
+  const auto* residual = array_named(vtp, "Residual");
+  const auto* displacement = array_named(vtp, "Displacement");
+  const auto* diaphragm = array_named(vtp, "Diaphragm");
+  ASSERT_TRUE(residual && displacement && diaphragm);
+  EXPECT_EQ(displacement->components, 3);
+  for (size_t i = 0; i < vtp.vertices.size(); ++i) {
+    EXPECT_TRUE(std::isfinite(residual->values[i]));
+    EXPECT_EQ(residual->values[i] >= 0, diaphragm->values[i] == 1) << i;
+  }
+}
+
+// CamiTK's MRI diaphragm as a PML template: its "Diaphragm" component is a node list, so the
+// diaphragm is the triangles among its nodes; the registered model is a PML of the same form.
+TEST(RegisterStage, APmlTemplateIsWrittenBackInItsForm) {
+  pipeline::RegisterInputs in;
+  in.templ = pipeline::load_template(test::camitk("diaphragm.pml"), "LSA");
+  EXPECT_EQ(in.templ.form, pipeline::TemplateForm::Pml);
+  EXPECT_EQ(in.templ.diaphragm_name, "Diaphragm");
+  EXPECT_EQ(in.templ.diaphragm.size(), 283u);
+  EXPECT_EQ(in.templ.diaphragm_triangles.size(), 498u);
+  in.target = turned_target(in.templ, subdivided(diaphragm_surface(in.templ)));
+  pipeline::RegisterResult r = pipeline::register_template(in);
+  ASSERT_TRUE(r.ok);
+  EXPECT_LT(r.residuals.predicted_to_reference.area_weighted.rms, 0.1);
+  const fs::path dir = fresh_dir("phrenic-register-pml");
+  pipeline::write_registration(dir.string(), in, {}, r);
+  EXPECT_EQ(test::file_names(dir.string()), (std::vector<std::string>{"registered.pml", "registered.vtp", "registration.json"}));
+  const io::PmlModel p0 = io::read_pml(test::camitk("diaphragm.pml"));
+  io::PmlModel p1 = io::read_pml((dir / "registered.pml").string());
+  for (size_t k = 0; k < p0.atom_list.size(); ++k) {
+    EXPECT_LT((p1.atom_list[k].position - (kTurn * p0.atom_list[k].position + kShift)).norm(), 0.5);
+    p1.atom_list[k].position = p0.atom_list[k].position;
+  }
+  EXPECT_EQ(io::to_pml_string(p1), io::to_pml_string(p0));
+}
+
+// A rejected model leaves only registration.json ("ok": false and why), and no earlier output.
+TEST(RegisterStage, ARejectedModelWritesOnlyTheReport) {
+  const io::Surface templ = dome_mesh(10);
+  const Truth truth = truth_for(templ);
+  pipeline::RegisterInputs in;
+  in.templ = pipeline::template_from_surface(templ, "template.obj");
+  in.target = pipeline::target_from_surface(moved(dome_mesh(7, 151, 108, 0.3), truth), "target.vtp");
+  in.templ.axes = registration::AnatomicalAxes{};
+  in.target.axes = registration::AnatomicalAxes{truth.rotation * Vector3d::UnitZ(), truth.rotation * Vector3d::UnitX()};
+  pipeline::RegisterResult r = pipeline::register_template(in);
+  ASSERT_TRUE(r.ok);
+  const fs::path dir = fresh_dir("phrenic-register-rejected");
+  pipeline::write_registration(dir.string(), in, {}, r);
+  EXPECT_EQ(test::file_names(dir.string()), (std::vector<std::string>{"registered.obj", "registered.vtp", "registration.json"}));
+  r.ok = false;
+  r.failures = {"3 triangle(s) flipped (first: 1, 2, 3)"};
+  pipeline::write_registration(dir.string(), in, {}, r);
+  EXPECT_EQ(test::file_names(dir.string()), (std::vector<std::string>{"registration.json"}));
+  const nlohmann::json j = read_json(dir / "registration.json");
+  EXPECT_FALSE(j["ok"].get<bool>());
+  EXPECT_EQ(j["failures"][0], "3 triangle(s) flipped (first: 1, 2, 3)");
+  EXPECT_EQ(j["files"], nlohmann::json::array({"registration.json"}));
+}
+
+// The checks themselves: a triangle turned over, two that cross, a closed part's volume.
+TEST(RegisterStage, QualityChecksCountFlipsIntersectionsAndVolumes) {
+  io::Surface ico;
+  ico.vertices = test::icosahedron_vertices();
+  ico.triangles = test::icosahedron_triangles();
+  const auto t = pipeline::template_from_surface(ico, "ico.vtp");
+  ASSERT_EQ(t.closed_parts.size(), 1u);
+  const pipeline::MeshQuality q0 = pipeline::measure_quality(t, ico.vertices, true);
+  EXPECT_EQ(q0.self_intersections, 0);
+  EXPECT_NEAR(q0.volumes_mm3[0].second, test::oracle_volume_about(ico.vertices, ico.triangles, test::vertex_centroid(ico.vertices)), 1e-12);
+  EXPECT_NEAR(q0.min_triangle_quality, 1, 1e-12);   // equilateral faces
+  // vertex 0 pushed through the opposite side: its five triangles turn over and cross others
+  std::vector<Vector3d> x = ico.vertices;
+  x[0] = -1.5 * x[0];
+  std::vector<int> first;
+  EXPECT_EQ(pipeline::flipped_triangles(t, ico.vertices, x, &first), 5);
+  EXPECT_EQ(first, (std::vector<int>{0, 1, 2, 3, 4}));
+  const pipeline::MeshQuality q1 = pipeline::measure_quality(t, x, true);
+  EXPECT_GT(q1.self_intersections, 0);
+  EXPECT_LT(q1.volumes_mm3[0].second, q0.volumes_mm3[0].second);
+  EXPECT_EQ(pipeline::measure_quality(t, x, false).self_intersections, -1);   // not checked
+}
+
+// ================================================================================================
+// The authors' data and the command line
+// ================================================================================================
+
+// The MRI diaphragm's frame, read from its shape (docs/registration.md): the dome is highest in
+// +y with its rim low (superior = +y); the higher right dome (over the liver) lies at −x (left =
+// +x); right-handed, anterior = left × superior = +z, and the front of the rim is higher than
+// the back (the costal insertion rises toward the sternum, the crura go down to the spine).
+TEST(RegisterData, TheMriDiaphragmIsInLsaAxes) {
+  const io::Surface s = io::read_surface(test::camitk("diaphragm.pml")).surface;
+  Vector3d lo = Vector3d::Constant(1e9), hi = -lo;
+  for (const auto& x : s.vertices) {
+    lo = lo.cwiseMin(x);
+    hi = hi.cwiseMax(x);
+  }
+  const Vector3d mid = (lo + hi) / 2;
+  double centre_y = 0, rim_y = 0, right_peak = -1e9, left_peak = -1e9, front = 0, back = 0;
+  int nc = 0, nr = 0, nf = 0, nb = 0;
+  for (const auto& x : s.vertices) {
+    const double r = std::hypot((x.x() - mid.x()) / (hi.x() - lo.x()), (x.z() - mid.z()) / (hi.z() - lo.z()));
+    if (r < 0.2) centre_y += x.y(), ++nc;
+    if (r > 0.45) rim_y += x.y(), ++nr;
+    (x.x() < mid.x() ? right_peak : left_peak) = std::max(x.x() < mid.x() ? right_peak : left_peak, x.y());
+    if (x.z() > hi.z() - 20) front += x.y(), ++nf;
+    if (x.z() < lo.z() + 20) back += x.y(), ++nb;
+  }
+  EXPECT_GT(centre_y / nc, rim_y / nr + 50);   // convex toward +y
+  EXPECT_GT(right_peak, left_peak);            // the right dome is higher: right is −x
+  EXPECT_GT(front / nf, back / nb);            // the front of the rim is higher: anterior is +z
+  const auto axes = registration::parse_axes("LSA");
+  EXPECT_EQ(axes.superior, Vector3d::UnitY());
+  EXPECT_EQ(axes.left, Vector3d::UnitX());
+  EXPECT_EQ(axes.anterior(), Vector3d::UnitZ());
+}
+
+namespace {
+
+struct CliRun {
+  int status;
+  std::string out, err;
+};
+
+CliRun cli(const std::string& args, const fs::path& dir) {
+  CliRun r;
+  r.status = run_phrenic(args, (dir / "stdout.txt").string(), (dir / "stderr.txt").string());
+  r.out = test::read_file((dir / "stdout.txt").string());
+  r.err = test::read_file((dir / "stderr.txt").string());
+  return r;
+}
+
+// Registers the trunk onto `target`, then simulates the registered scene; prints the numbers.
+nlohmann::json trunk_onto(const std::string& name, const std::string& target_args) {
+  const fs::path dir = fresh_dir("phrenic-register-" + name);
+  const fs::path out = dir / "out";
+  const CliRun reg = cli("register --template " + samples("trunk-healthy.yaml") + " " + target_args + " --out " + out.string(), dir);
+  EXPECT_EQ(reg.status, 0) << reg.err;
+  std::cout << reg.err;
+  if (reg.status != 0) return nullptr;
+  EXPECT_EQ(test::file_names(out.string()),
+            (std::vector<std::string>{"registered.pml", "registered.vtp", "registered.yaml", "registration.json"}));
+  nlohmann::json j = read_json(out / "registration.json");
+  EXPECT_TRUE(j["ok"].get<bool>());
+  EXPECT_TRUE(j["scene"]["compiled"].get<bool>());
+  for (const char* key : {"predicted_to_reference", "reference_to_predicted"})
+    EXPECT_TRUE(j["residuals"][key]["area_weighted"]["rms"].is_number()) << key;
+  const CliRun sim = cli("simulate " + (out / "registered.yaml").string() + " --no-frames --quiet --out " + (dir / "sim").string(), dir);
+  EXPECT_EQ(sim.status, 0) << sim.err;
+  const nlohmann::json summary = read_json(dir / "sim" / "summary.json");
+  EXPECT_TRUE(summary["stable"].get<bool>());
+  j["simulated"] = summary["measures"];
+  const auto& to = j["residuals"]["predicted_to_reference"]["area_weighted"];
+  const auto& back = j["residuals"]["reference_to_predicted"]["area_weighted"];
+  std::cout << "[ " << name << " ] residual registered→target mean " << to["mean"] << " rms " << to["rms"] << " p95 " << to["p95"]
+            << " mm; target→registered mean " << back["mean"] << " rms " << back["rms"] << " p95 " << back["p95"]
+            << " mm; timings " << j["timings_s"].dump() << "; simulated " << summary["measures"].dump() << "\n";
+  return j;
+}
+
+}  // namespace
+
+TEST(RegisterCli, TheTrunkOntoTheMriDiaphragm) {
+  const nlohmann::json j = trunk_onto("mri", "--target " + test::camitk("diaphragm.pml") + " --target-axes LSA");
+  ASSERT_FALSE(j.is_null());
+  EXPECT_EQ(j["rigid"]["initialisation"], "anatomical axes");
+  EXPECT_LT(j["residuals"]["predicted_to_reference"]["matched"]["rms"].get<double>(), 6.0);
+}
+
+TEST(RegisterCli, TheTrunkOntoTheBodyParts3DThoracicFace) {
+  const nlohmann::json j = trunk_onto("bodyparts3d", "--target " + std::string(PHRENIC_TEST_DATA) +
+                                                         "/bodyparts3d/diaphragm_FMA13295.obj --target-axes LPS "
+                                                         "--target-repair weld,drop-degenerate,thoracic-face");
+  ASSERT_FALSE(j.is_null());
+}
+
+TEST(RegisterCli, PrintsTheReportWithoutOut) {
+  const fs::path dir = fresh_dir("phrenic-register-stdout");
+  const CliRun r = cli("register --quiet --template " + test::camitk("diaphragm.pml") + " --template-axes LSA --target " +
+                               test::camitk("diaphragm.pml") + " --target-axes LSA",
+                           dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_EQ(r.err, "");
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(j["ok"].get<bool>());
+  EXPECT_EQ(j["files"], nlohmann::json::array());
+  EXPECT_LT(j["residuals"]["predicted_to_reference"]["area_weighted"]["max"].get<double>(), 1e-6);   // onto itself
+  for (const char* key : {"inputs", "rigid", "nonrigid", "carry", "residuals", "residuals_rigid_only", "quality", "timings_s"})
+    EXPECT_TRUE(j.contains(key)) << key;
+}
+
+TEST(RegisterCli, BadInputsExitTwoWithOneErrorLine) {
+  const fs::path dir = fresh_dir("phrenic-register-bad");
+  // two copies of a dome 10 m apart: aligned on their centroid, the template is 5 m from both
+  io::Surface apart = dome_mesh(10), far = dome_mesh(10);
+  for (auto& x : apart.vertices) x.x() -= 5000;
+  for (auto& x : far.vertices) x.x() += 5000;
+  const int n = int(apart.vertices.size());
+  apart.vertices.insert(apart.vertices.end(), far.vertices.begin(), far.vertices.end());
+  for (const auto& t : far.triangles) apart.triangles.push_back({t[0] + n, t[1] + n, t[2] + n});
+  io::write_surface((dir / "apart.obj").string(), apart);
+  io::Surface line;
+  for (int i = 0; i < 6; ++i) line.vertices.emplace_back(10 * i, 20 * i, 30 * i);
+  for (int i = 0; i + 2 < 6; ++i) line.triangles.push_back({i, i + 1, i + 2});
+  test::write_file((dir / "line.obj").string(), "v 0 0 0\nv 10 20 30\nv 20 40 60\nv 30 60 90\nf 1 2 3\nf 2 3 4\n");
+  io::write_surface((dir / "dome.obj").string(), dome_mesh(10));
+  test::write_file((dir / "afile").string(), "x");
+  const std::string dome = (dir / "dome.obj").string(), mri = test::camitk("diaphragm.pml");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"--template " + dome + " --target " + (dir / "apart.obj").string(), "cannot be aligned"},
+      {"--template " + dome + " --target " + (dir / "line.obj").string(), "degenerate"},
+      {"--template " + test::camitk("icosahedron.pml") + " --target " + mri, "no diaphragm"},
+      {"--template " + samples("human-trunk.pml") + " --diaphragm liver --target " + mri, "no such component"},
+      {"--template " + dome + " --target " + mri + " --target-axes XYZ", "--target-axes"},
+      {"--template " + dome + " --template-axes LSL --target " + mri, "--template-axes"},
+      {"--template " + dome + " --target " + (dir / "missing.obj").string(), "missing.obj"},
+      {"--template " + dome + " --target " + mri + " --out " + (dir / "afile").string(), "not a folder"},
+      {"--template " + dome + " --target " + mri + " --target-repair thoracic-face", "--target-axes"},
+  };
+  for (const auto& [args, what] : cases) {
+    const bool out = args.find("--out") != std::string::npos;
+    const CliRun r = cli("register " + args + (out ? "" : " --out " + (dir / "out").string()), dir);
+    EXPECT_EQ(r.status, 2) << args << "\n" << r.err;
+    const auto lines = lines_of(r.err);
+    ASSERT_EQ(lines.size(), 1u) << args << "\n" << r.err;
+    EXPECT_EQ(lines[0].rfind("error: ", 0), 0u) << lines[0];
+    EXPECT_NE(lines[0].find(what), std::string::npos) << lines[0];
+    EXPECT_FALSE(fs::exists(dir / "out" / "registration.json")) << args;
+  }
+}
