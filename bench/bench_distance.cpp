@@ -219,6 +219,14 @@ int main(int argc, char** argv) {
   };
   const auto cgal1 = timed("CGAL AABB tree, 1 thread", [&] { return cgal_all(cgal, points, 1); });
   const auto cgal2 = timed("CGAL AABB tree, 2 threads", [&] { return cgal_all(cgal, points, 2); });
+  // The same points sorted by 10 mm cell, so that consecutive queries share the tree's paths as
+  // closest_all's own ordering makes them do (sorting not timed).
+  std::vector<V3> sorted = points;
+  auto cell = [](const V3& p) {
+    return std::array<long, 3>{long(std::floor(p.x() / 10)), long(std::floor(p.y() / 10)), long(std::floor(p.z() / 10))};
+  };
+  std::sort(sorted.begin(), sorted.end(), [&](const V3& p, const V3& q) { return cell(p) < cell(q); });
+  timed("CGAL AABB tree, points sorted, 1 thread", [&] { return cgal_all(cgal, sorted, 1); });
   const auto ours1 = timed("ours, 1 thread", [&] { return ours.closest_all(points, 1); });
   const auto ours2 = timed("ours, 2 threads", [&] { return ours.closest_all(points, 2); });
   // closest() point by point in the points' (random) order, as CGAL is called: no batching.
@@ -268,10 +276,12 @@ int main(int argc, char** argv) {
   std::printf("|%s|%s|%s|\n", std::string(42, '-').c_str(), std::string(11, '-').c_str(), std::string(11, '-').c_str());
   std::printf("| %-40s | %9.3f | %9.2f |\n", "CGAL AABB tree + accelerate", cgal_build, 1.0);
   std::printf("| %-40s | %9.3f | %9.2f |\n", "ours", ours_build, ours_build / cgal_build);
-  std::printf("\n# ours / CGAL, queries/s: 1 thread %.2f, 2 threads %.2f (2 threads ours vs 1 thread CGAL: %.2f)\n",
-              rows[0].seconds / rows[2].seconds, rows[1].seconds / rows[3].seconds, rows[0].seconds / rows[3].seconds);
-  std::printf("# hinted / cold, queries/s: 1 thread %.2f, 2 threads %.2f\n", rows[5].seconds / rows[6].seconds,
-              rows[7].seconds / rows[8].seconds);
+  std::printf("\n# ours / CGAL, queries/s: 1 thread %.2f, 2 threads %.2f, both one query at a time in the points' order %.2f, "
+              "both on sorted points %.2f; ours on 2 threads / CGAL on 1: %.2f\n",
+              rows[0].seconds / rows[3].seconds, rows[1].seconds / rows[4].seconds, rows[0].seconds / rows[5].seconds,
+              rows[2].seconds / rows[3].seconds, rows[0].seconds / rows[4].seconds);
+  std::printf("# hinted / cold, queries/s: 1 thread %.2f, 2 threads %.2f\n", rows[6].seconds / rows[7].seconds,
+              rows[8].seconds / rows[9].seconds);
   std::printf("# max |distance(ours) - distance(CGAL)| = %.3g mm over %ld points (largest distance %.3f mm)\n",
               max_diff, count, max_d);
   std::printf("# max |CGAL 2 threads - CGAL 1 thread| = %.3g mm; ours 1 vs 2 threads vs loop: %ld answers differ; "

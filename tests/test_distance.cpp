@@ -361,15 +361,16 @@ TEST(ClosestPointOnTriangle, AgreesWithTheOracleOnRandomTrianglesAndPoints) {
 }
 
 TEST(ClosestPointOnTriangle, NeedlesAndSliversWithPointsOnAndNearTheFace) {
-  // One short side (needle) or a short height (sliver), 1e-9 to 1e-5 mm; p on the face, or
-  // 1e-3 mm off it along the normal.
+  // One short side (needle) or a short height (sliver), height / length from 1e-10 to 0.1 (so
+  // thin and fat triangles on both sides of any thinness threshold); p on the face, or 1e-3 mm
+  // off it along the normal.
   Rng rng(12);
-  std::uniform_real_distribution<double> log_width(std::log(1e-9), std::log(1e-5)), u(0, 1);
+  std::uniform_real_distribution<double> log_ratio(std::log(1e-10), std::log(0.1)), u(0, 1);
   TriangleCheck needles, slivers;
-  for (int i = 0; i < 20000; ++i) {
+  for (int i = 0; i < 40000; ++i) {
     const V3 a = random_in_box(rng, 10), d = random_in_box(rng, 3);
-    const double width = std::exp(log_width(rng));
-    const V3 b = a + d, c = a + (i % 2 ? 1.0 : 0.2 + 0.6 * u(rng)) * d + width * random_direction(rng);
+    const V3 across = d.cross(random_direction(rng)).normalized();
+    const V3 b = a + d, c = a + (i % 2 ? 1.0 : 0.2 + 0.6 * u(rng)) * d + std::exp(log_ratio(rng)) * d.norm() * across;
     double x = u(rng), y = u(rng);
     if (x + y > 1) x = 1 - x, y = 1 - y;
     const V3 n = (b - a).cross(c - a).normalized();
