@@ -90,9 +90,11 @@ TrianglePoint closest_on_thin_triangle(const Vector3d& pd, const Vector3d& ad, c
 }
 
 // The fast path (Ericson, Real-Time Collision Detection §5.1.5): classify p into the Voronoi
-// region of a vertex, an edge or the face by dot products, then project.
+// region of a vertex, an edge or the face by dot products, then project. In the face region
+// the projection along the unit normal is more accurate than Ericson's barycentric point
+// (error about eps/sin rather than eps/sin² of the triangle's angles).
 TrianglePoint closest_on_fat_triangle(const Vector3d& p, const Vector3d& a, const Vector3d& b,
-                                      const Vector3d& c) {
+                                      const Vector3d& c, const Vector3d& unit_normal) {
   const Vector3d ab = b - a, ac = c - a, ap = p - a;
   const double d1 = ab.dot(ap), d2 = ac.dot(ap);
   if (d1 <= 0 && d2 <= 0) return {a, Feature::VertexA};
@@ -109,8 +111,7 @@ TrianglePoint closest_on_fat_triangle(const Vector3d& p, const Vector3d& a, cons
   const double va = d3 * d6 - d5 * d4;
   if (va <= 0 && d4 - d3 >= 0 && d5 - d6 >= 0)
     return {b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b), Feature::EdgeBC};
-  const double inv = 1.0 / (va + vb + vc);
-  return {a + ab * (vb * inv) + ac * (vc * inv), Feature::Face};
+  return {p - (p - a).dot(unit_normal) * unit_normal, Feature::Face};
 }
 
 // Squared distance from p to the box [lo, hi] (0 inside).
@@ -199,7 +200,8 @@ std::vector<int> morton_order(const std::vector<Vector3d>& points) {
 
 TrianglePoint closest_point_on_triangle(const Vector3d& p, const Vector3d& a, const Vector3d& b,
                                         const Vector3d& c) {
-  return is_thin(a, b, c) ? closest_on_thin_triangle(p, a, b, c) : closest_on_fat_triangle(p, a, b, c);
+  if (is_thin(a, b, c)) return closest_on_thin_triangle(p, a, b, c);
+  return closest_on_fat_triangle(p, a, b, c, (b - a).cross(c - a).normalized());
 }
 
 SurfaceDistance::SurfaceDistance(const io::Surface& surface) {
@@ -358,14 +360,13 @@ void SurfaceDistance::compute_pseudo_normals(const io::Surface& surface) {
 // Tests the triangle in leaf slot `slot` against the best answer so far.
 inline void SurfaceDistance::test_triangle(int slot, const Vector3d& p, Closest& best, double& best_d2) const {
   const Triangle& t = triangles_[slot];
-  if (!t.thin) {
-    const double h = t.normal.dot(p) - t.offset;
-    const double rest = best_d2 - h * h;
-    if (rest <= 0) return;
-    const double r = std::sqrt(std::max((p - t.centroid).squaredNorm() - h * h, 0.0)) - t.radius;
-    if (r > 0 && r * r >= rest) return;
-  }
-  const TrianglePoint q = t.thin ? closest_on_thin_triangle(p, t.a, t.b, t.c) : closest_on_fat_triangle(p, t.a, t.b, t.c);
+  const double h = t.normal.dot(p) - t.offset;
+  const double rest = best_d2 - h * h;
+  if (rest <= 0) return;
+  const double r = std::sqrt(std::max((p - t.centroid).squaredNorm() - h * h, 0.0)) - t.radius;
+  if (r > 0 && r * r >= rest) return;
+  const TrianglePoint q = t.thin ? closest_on_thin_triangle(p, t.a, t.b, t.c)
+                                 : closest_on_fat_triangle(p, t.a, t.b, t.c, t.normal);
   const double d2 = (p - q.point).squaredNorm();
   if (d2 < best_d2) {
     best_d2 = d2;

@@ -77,7 +77,8 @@ class SurfaceDistance {
     Eigen::Vector3d a, b, c;
     // Lower bound of the distance, before the exact test: with h = normal · p − offset (the
     // height above the plane) and r the distance of p's projection from the centroid,
-    // distance² ≥ h² + max(0, r − radius)². Zero normal (thin triangle): no bound.
+    // distance² ≥ h² + max(0, r − radius)². A thin triangle has a zero normal: its bound is
+    // the distance to its bounding sphere.
     Eigen::Vector3d normal;           // unit
     Eigen::Vector3d centroid;
     double offset;                    // normal · centroid
