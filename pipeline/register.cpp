@@ -258,31 +258,8 @@ RegisterTemplate load_template(const std::string& path, const std::string& axes_
     set_diaphragm(t, c.name, component_triangles(c, t.surface.triangles));
   } else {
     io::ReadResult read = io::read_surface(path);
+    t = template_from_surface(read.surface, path, "", diaphragm);
     for (const auto& n : read.notes) t.notes.push_back("template: " + n);
-    t.extension = ext;
-    t.surface = std::move(read.surface);
-    t.ids.resize(t.surface.vertices.size());
-    for (size_t i = 0; i < t.ids.size(); ++i) t.ids[i] = int(i);
-    std::vector<Tri> tris = t.surface.triangles;
-    std::string name;
-    if (!diaphragm.empty()) {
-      const auto& names = t.surface.region_names;
-      const auto it = std::find(names.begin(), names.end(), diaphragm);
-      if (it == names.end() || t.surface.triangle_region.empty()) {
-        std::string known;
-        for (const auto& n : names) known += (known.empty() ? "'" : ", '") + n + "'";
-        throw io::InputError(path + ": --diaphragm '" + diaphragm + "': no such region" +
-                             (known.empty() ? " (the surface has no named regions)" : " (regions: " + known + ")"));
-      }
-      tris.clear();
-      const int region = int(it - names.begin());
-      for (size_t f = 0; f < t.surface.triangles.size(); ++f)
-        if (t.surface.triangle_region[f] == region) tris.push_back(t.surface.triangles[f]);
-      name = diaphragm;
-    }
-    sim::drop_degenerate_and_duplicate(tris);
-    if (closes(t.surface.triangles)) t.closed_parts.push_back({"surface", t.surface.triangles});
-    set_diaphragm(t, name, tris);
   }
   if (!axes_code.empty()) {
     t.axes = axes_from_code(axes_code, "--template-axes");
@@ -291,7 +268,8 @@ RegisterTemplate load_template(const std::string& path, const std::string& axes_
   return t;
 }
 
-RegisterTemplate template_from_surface(const io::Surface& surface, const std::string& name, const std::string& axes_code) {
+RegisterTemplate template_from_surface(const io::Surface& surface, const std::string& name, const std::string& axes_code,
+                                       const std::string& region) {
   RegisterTemplate t;
   t.path = name;
   t.extension = lower(fs::path(name).extension().string());
@@ -299,9 +277,22 @@ RegisterTemplate template_from_surface(const io::Surface& surface, const std::st
   t.ids.resize(surface.vertices.size());
   for (size_t i = 0; i < t.ids.size(); ++i) t.ids[i] = int(i);
   std::vector<Tri> tris = surface.triangles;
+  if (!region.empty()) {
+    const auto& names = surface.region_names;
+    const auto it = std::find(names.begin(), names.end(), region);
+    if (it == names.end() || surface.triangle_region.empty()) {
+      std::string known;
+      for (const auto& n : names) known += (known.empty() ? "'" : ", '") + n + "'";
+      throw io::InputError(name + ": --diaphragm '" + region + "': no such region" +
+                           (known.empty() ? " (the surface has no named regions)" : " (regions: " + known + ")"));
+    }
+    tris.clear();
+    for (size_t f = 0; f < surface.triangles.size(); ++f)
+      if (surface.triangle_region[f] == int(it - names.begin())) tris.push_back(surface.triangles[f]);
+  }
   sim::drop_degenerate_and_duplicate(tris);
   if (closes(surface.triangles)) t.closed_parts.push_back({"surface", surface.triangles});
-  set_diaphragm(t, "", tris);
+  set_diaphragm(t, region, tris);
   if (!axes_code.empty()) {
     t.axes = axes_from_code(axes_code, "--template-axes");
     t.axes_source = "--template-axes " + axes_code;
@@ -457,6 +448,8 @@ RegisterResult register_template(const RegisterInputs& in, const RegisterOptions
   r.match_levels = refine_to(diaphragm, opt.match_vertices);
   r.match_vertices = int(diaphragm.vertices.size());
   const registration::SurfaceDistance target_distance(S.surface);
+  r.timings.target_query_s = seconds_since(t0);
+  t0 = std::chrono::steady_clock::now();
   registration::RigidOptions rigid = opt.rigid;
   rigid.similarity = opt.similarity;
   rigid.moving_axes = T.axes;
@@ -522,7 +515,9 @@ RegisterResult register_template(const RegisterInputs& in, const RegisterOptions
   compare.threads = opt.threads;
   const io::Surface registered = diaphragm_at(T, r.positions);
   r.residuals = compare_surfaces(registered, S.surface, compare);
-  r.residuals_rigid = compare_surfaces(diaphragm_at(T, r.rigid_positions), S.surface, compare);
+  const io::Surface rigid_only = diaphragm_at(T, r.rigid_positions);
+  r.residuals_rigid = directed(S.surface, target_distance, rigid_only,
+                               registration::sample_surface(rigid_only, compare.density_per_mm2, compare.seed), compare);
   r.residual.assign(x0.size(), -1.0);
   const auto& d = r.residuals.predicted_to_reference.vertex_distance;
   for (size_t k = 0; k < T.diaphragm.size() && k < d.size(); ++k) r.residual[T.diaphragm[k]] = d[k];
@@ -635,11 +630,17 @@ json registration_json(const RegisterInputs& in, const RegisterOptions& opt, con
                 {"max_elastic_displacement_diaphragm_mm", max_diaphragm},
                 {"max_elastic_displacement_others_mm", max_other}};
   j["residuals"] = compare_json(r.residuals, opt.residuals);
-  j["residuals_rigid_only"] = compare_json(r.residuals_rigid, opt.residuals);
+  const DirectedStats& d = r.residuals_rigid;
+  j["residuals_rigid_only"] = {{"predicted_to_reference", {{"area_weighted", stats_json(d.area_weighted, true)},
+                                                           {"vertices", stats_json(d.vertices, false)},
+                                                           {"matched", stats_json(d.matched, true)},
+                                                           {"unmatched_area_share", d.unmatched_area_share},
+                                                           {"max", d.max}}}};
   j["quality"] = {{"before", quality_json(r.before)},
                   {"after", quality_json(r.after)},
                   {"flipped_triangles", r.flipped_triangles}};
   j["timings_s"] = {{"read", r.timings.read_s},
+                    {"target_query", r.timings.target_query_s},
                     {"rigid", r.timings.rigid_s},
                     {"nonrigid", r.timings.nonrigid_s},
                     {"carry", r.timings.carry_s},

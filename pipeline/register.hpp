@@ -79,9 +79,10 @@ struct RegisterInputs {
 // io::InputError for a template without a diaphragm, an ambiguous one, or an unknown axes code.
 RegisterTemplate load_template(const std::string& path, const std::string& axes_code = "",
                                const std::string& diaphragm = "");
-// A plain surface as a template (all of it the diaphragm), for callers that hold one in memory.
+// A plain surface as a template: all of it the diaphragm, or the triangles of `region` (one of
+// its region_names). `name` stands for the file (its extension is the form written back).
 RegisterTemplate template_from_surface(const io::Surface& surface, const std::string& name,
-                                       const std::string& axes_code = "");
+                                       const std::string& axes_code = "", const std::string& region = "");
 
 // Reads a target surface (any format, PML too), welds bit-identical vertices, drops degenerate
 // and repeated faces (repeats would hide the target's boundary), then applies `repairs` (the
@@ -117,6 +118,7 @@ struct MeshQuality {
 
 struct RegisterTimings {
   double read_s = 0;                           // loading the inputs (set by the caller)
+  double target_query_s = 0;                   // building the target's distance query (once)
   double rigid_s = 0, nonrigid_s = 0, carry_s = 0, residuals_s = 0, quality_s = 0;
   double total_s = 0;                          // register_template() as a whole
 };
@@ -134,7 +136,7 @@ struct RegisterResult {
   int match_vertices = 0;                      // its vertices as matched
   int carry_centres = 0;
   CompareResult residuals;                     // registered diaphragm → target, both ways
-  CompareResult residuals_rigid;               // the same after the similarity alone
+  DirectedStats residuals_rigid;               // registered → target after the similarity alone
   MeshQuality before, after;                   // the template (rigidly moved) and the registered model
   int flipped_triangles = 0;                   // normal reversed against the rigidly moved template
   RegisterTimings timings;

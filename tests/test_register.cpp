@@ -145,6 +145,7 @@ io::Surface keep_triangles(const io::Surface& s, F drop) {
 
 struct Recovery {
   double mean_mm = 0, max_mm = 0;
+  double rigid_mean_mm = 0;          // after the rigid stage alone
   double residual_rms = 0;           // registered → target, area-weighted
   double back_rms = 0;               // target → registered
   double truth_rms = 0;              // registered → the noise-free, complete truth
@@ -165,6 +166,7 @@ Recovery recover(const io::Surface& templ, const io::Surface& target, const Trut
   for (size_t i = 0; i < templ.vertices.size(); ++i) {
     const double e = (r.result.positions[i] - truth.apply(templ.vertices[i])).norm();
     r.mean_mm += e / double(templ.vertices.size());
+    r.rigid_mean_mm += (r.result.rigid_positions[i] - truth.apply(templ.vertices[i])).norm() / double(templ.vertices.size());
     r.max_mm = std::max(r.max_mm, e);
   }
   r.residual_rms = r.result.residuals.predicted_to_reference.area_weighted.rms;
@@ -178,7 +180,8 @@ Recovery recover(const io::Surface& templ, const io::Surface& target, const Trut
 
 std::string describe(const Recovery& r) {
   std::ostringstream out;
-  out << "vertex error mean " << r.mean_mm << " max " << r.max_mm << " mm; residual rms " << r.residual_rms
+  out << "vertex error mean " << r.mean_mm << " max " << r.max_mm << " mm (rigid stage alone " << r.rigid_mean_mm
+      << "); residual rms " << r.residual_rms
       << " (target→registered " << r.back_rms << ", to the truth " << r.truth_rms << ") mm; rigid "
       << r.result.rigid.initialisation << " rms " << r.result.rigid.rms_mm << "; non-rigid " << r.result.nonrigid.steps
       << " steps; " << r.result.timings.total_s << " s";
