@@ -2,18 +2,30 @@
 //
 // Every vertex i of the moving surface gets an affine transform X_i (4×3); one step minimises
 //   Σ_i w_i |X_iᵀ v_i − u_i|²  +  α Σ_edges (i,j) |G (X_i − X_j)|²,   G = diag(1, 1, 1, γ)
-// (v_i = [x_i; 1]) for the current closest points u_i. Coordinates are centred on the moving
-// vertices' centroid and divided by their RMS radius, so α and γ mean the same whatever the units
-// or the position of the surface. Weights w_i ∈ {0, 1}: a correspondence is dropped when farther
-// than max_distance_mm, when the deformed vertex normal and the normal of the closest target
-// triangle differ by more than max_normal_angle_deg (compared up to sign when the target has no
-// consistent orientation), or when u_i lies on the target's boundary, so an open or partial
-// target does not drag the rim; dropped vertices follow their neighbours through the stiffness.
-// For each stiffness α of the schedule (decreasing), steps repeat until no vertex moves more than
-// tolerance mm in a step, or max_steps_per_stiffness. The sparse normal equations
-// (α (M⊗G)ᵀ(M⊗G) + DᵀW²D) X = DᵀW²U are solved by conjugate gradients (Eigen, Jacobi
-// preconditioner), warm-started from the previous step's transforms; LDLT refactorisation at
-// every step is the alternative. The result does not depend on the number of threads.
+// (v_i = [x_i; 1], the edges those of the moving triangles) for the current closest points u_i.
+// Coordinates are centred on the moving vertices' centroid and divided by their RMS radius, so
+// α and γ mean the same whatever the units or the position of the surface; α counts in edges
+// (√α is roughly the radius, in edges, over which one correspondence is felt), so the same
+// schedule is stiffer in mm on a coarser mesh. Vertices of no triangle are left where they are.
+//
+// Weights w_i ∈ {0, 1}: a correspondence is dropped when farther than max_distance_mm, when the
+// deformed vertex normal and the normal of the closest target triangle differ by more than
+// max_normal_angle_deg (compared up to sign when the target has no consistent orientation), or
+// when u_i lies on the target's boundary, so an open or partial target does not drag the rim;
+// dropped vertices follow their neighbours' transforms through the stiffness.
+//
+// For each stiffness α of the schedule, steps repeat until no vertex moves more than tolerance
+// mm in a step, or max_steps_per_stiffness. The defaults take few steps per level on purpose:
+// run to convergence, a stiff level lets the template slide along the target (it fits a stiff
+// shape better by sliding than by bending) and later levels do not undo it: on the tests'
+// ground truth (schedule 10, 5, 2, 1), 5 steps per level instead of 1 double the mean vertex
+// error (0.86 → 1.69 mm).
+//
+// The normal equations (α (M⊗G)ᵀ(M⊗G) + DᵀW²D) X = DᵀW²U, 4n × 4n, one pattern built once,
+// are solved by Eigen's conjugate gradients (Jacobi preconditioner) warm-started from the
+// previous step's transforms, or by an LDLT refactorisation at every step (exact, much slower
+// beyond a few thousand vertices). Only the distance queries use threads; the result does not
+// depend on their number.
 #pragma once
 #include <string>
 #include <vector>
@@ -26,15 +38,15 @@ namespace phrenic::registration {
 enum class NonrigidSolver { ConjugateGradient, LDLT };
 
 struct NonrigidOptions {
-  std::vector<double> stiffness = {100, 50, 20, 10, 5, 2, 1};  // α schedule, > 0
-  double gamma = 1;                            // weight of the translation part in G
-  int max_steps_per_stiffness = 20;
-  double tolerance = 1e-3;                     // max |ΔX v| (mm) that ends a stiffness level
-  double max_distance_mm = 30;
-  double max_normal_angle_deg = 60;
+  std::vector<double> stiffness = {5, 2, 1, 0.5, 0.2};  // α schedule, each > 0 (normally decreasing)
+  double gamma = 1;                            // weight of the translation part in G, > 0
+  int max_steps_per_stiffness = 3;             // >= 1
+  double tolerance = 0.3;                      // max |ΔX v| (mm) that ends a stiffness level, >= 0
+  double max_distance_mm = 30;                 // > 0
+  double max_normal_angle_deg = 60;            // (0, 180]
   bool reject_target_boundary = true;
   NonrigidSolver solver = NonrigidSolver::ConjugateGradient;
-  double solver_tolerance = 1e-6;              // CG: relative residual |AX − B| / |B|, per column, (0, 1)
+  double solver_tolerance = 1e-4;              // CG: relative residual |AX − B| / |B|, per column, (0, 1)
   int max_solver_iterations = 2000;            // CG: per column and step; more is a failure
   int threads = 0;                             // for the distance queries; 0 = all cores
 };
@@ -56,6 +68,7 @@ struct NonrigidResult {
   double seconds = 0;                          // wall time of the whole call
 };
 
+// `target_distance` must have been built from `target` (the normals come from target's triangles).
 NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& target,
                               const SurfaceDistance& target_distance, const NonrigidOptions& options);
 
