@@ -103,9 +103,11 @@ struct RegisterOptions {
   int match_vertices = 500;
   // Statistics of the residual distances; 0.25 samples per mm² (25 000 on a diaphragm) is plenty
   // for the statistics and keeps them from dominating the run time.
-  CompareOptions residuals = [] { CompareOptions o; o.density_per_mm2 = 0.25; return o; }();
+  CompareOptions residuals;
   bool self_intersections = true;              // count them before and after (the costliest check)
   int threads = 0;                             // 0: every core
+
+  RegisterOptions() { residuals.density_per_mm2 = 0.25; }
 };
 
 // What the quality checks measure on one configuration of the template.

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <random>
 
+#include "io/lml.hpp"
 #include "io/pml.hpp"
 #include "io/surface_io.hpp"
 #include "io/vtk.hpp"
@@ -762,4 +763,57 @@ TEST(RegisterCli, BadInputsExitTwoWithOneErrorLine) {
     EXPECT_NE(lines[0].find(what), std::string::npos) << lines[0];
     EXPECT_FALSE(fs::exists(dir / "out" / "registration.json")) << args;
   }
+}
+
+namespace {
+
+// The sample scene with its PML by absolute path and the given LML loads beside it.
+fs::path scene_with_loads(const fs::path& dir, const std::string& lml) {
+  std::string yaml = test::read_file(samples("trunk-healthy.yaml"));
+  const std::string from = "pml: human-trunk.pml";
+  yaml.replace(yaml.find(from), from.size(), "pml: " + samples("human-trunk.pml"));
+  yaml += "loads: loads.lml\n";
+  test::write_file((dir / "scene.yaml").string(), yaml);
+  test::write_file((dir / "loads.lml").string(),
+                   "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<loads xmlns='http://www-timc.imag.fr/load' "
+                   "xmlns:xsi='http://www.w3.org/2001/XMLSchema-instance'>\n" + lml + "</loads>\n");
+  return dir / "scene.yaml";
+}
+
+}  // namespace
+
+// A scene's LML loads are written beside it, their directions turned; a direction with held or
+// free axes cannot be turned by a rotation that mixes the axes, and says so.
+TEST(RegisterStage, LoadsAreTurnedWithTheScene) {
+  const fs::path dir = fresh_dir("phrenic-register-loads");
+  const std::string push =
+      "<load xsi:type=\"Force\"><appliedTo>239</appliedTo><direction x=\"0\" y=\"-1\" z=\"0\"/>"
+      "<valueEvent date=\"0\" value=\"0\"/><unit>N</unit></load>\n"
+      "<load xsi:type=\"Translation\"><appliedTo>102-105</appliedTo><direction x=\"NULL\" y=\"NULL\" z=\"NULL\"/>"
+      "<valueEvent date=\"0\" value=\"0\"/><unit>mm</unit></load>\n";
+  pipeline::RegisterInputs in;
+  in.templ = pipeline::load_template(scene_with_loads(dir, push).string());
+  EXPECT_EQ(in.templ.lml_path, (dir / "loads.lml").string());
+  in.target = turned_target(in.templ, subdivided(diaphragm_surface(in.templ)));
+  pipeline::RegisterResult r = pipeline::register_template(in);
+  ASSERT_TRUE(r.ok);
+  const fs::path out = dir / "out";
+  const nlohmann::json j = pipeline::write_registration(out.string(), in, {}, r);
+  ASSERT_TRUE(j["scene"]["compiled"].get<bool>()) << j["scene"].dump();
+  const io::LmlLoads loads = io::read_lml((out / "registered.lml").string());
+  ASSERT_EQ(loads.loads.size(), 2u);
+  const auto& d = loads.loads[0].direction;
+  EXPECT_LT((Vector3d(d.x.value, d.y.value, d.z.value) - r.rigid.transform.rotation * Vector3d(0, -1, 0)).norm(), 1e-5);   // LML has 6 digits
+  EXPECT_EQ(loads.loads[1].direction.x.state, io::LmlAxis::State::Null);
+  EXPECT_NE(test::read_file((out / "registered.yaml").string()).find("loads: registered.lml"), std::string::npos);
+
+  const std::string mixed = "<load xsi:type=\"Translation\"><appliedTo>102</appliedTo><direction x=\"NULL\" z=\"2\"/>"
+                            "<valueEvent date=\"0\" value=\"0\"/><unit>mm</unit></load>\n";
+  in.templ = pipeline::load_template(scene_with_loads(dir, mixed).string());
+  in.target = turned_target(in.templ, subdivided(diaphragm_surface(in.templ)));
+  r = pipeline::register_template(in);
+  const fs::path refused = dir / "refused";
+  const std::string e = test::input_error([&] { pipeline::write_registration(refused.string(), in, {}, r); });
+  EXPECT_NE(e.find("loads.lml: load 1: a direction with held or free axes cannot be rotated"), std::string::npos) << e;
+  EXPECT_EQ(test::file_names(refused.string()), std::vector<std::string>{});   // the partial folder is gone
 }
