@@ -107,7 +107,12 @@ struct RegisterOptions {
   bool self_intersections = true;              // count them before and after (the costliest check)
   int threads = 0;                             // 0: every core
 
-  RegisterOptions() { residuals.density_per_mm2 = 0.25; }
+  RegisterOptions() {
+    residuals.density_per_mm2 = 0.25;
+    // ICP onto a deformed diaphragm: trimming the worst 30 % (not 10 %) keeps the pose from
+    // sliding toward the deformation (docs/registration.md: vertex error 9.6 → 3.7 mm at 20 mm).
+    rigid.trim_fraction = 0.3;
+  }
 };
 
 // What the quality checks measure on one configuration of the template.
