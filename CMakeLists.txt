@@ -20,9 +20,11 @@ find_package(CLI11 REQUIRED)
 find_package(assimp REQUIRED)
 find_package(CGAL REQUIRED)
 
-# One library per top-level folder: io (files), sim (the discrete model, knows no files),
-# pipeline (stages, scene files, command line, reports).
+# One library per top-level folder: io (files), registration (distance queries, alignment and
+# elastic matching), sim (the discrete model, knows no files), pipeline (stages, scene files,
+# command line, reports).
 add_subdirectory(io)
+add_subdirectory(registration)
 add_subdirectory(sim)
 add_subdirectory(pipeline)
 

@@ -4,3 +4,9 @@ target_compile_definitions(bench_simulate PRIVATE PHRENIC_SAMPLES="${PROJECT_SOU
 
 add_executable(bench_mesh bench_mesh.cpp)
 target_link_libraries(bench_mesh PRIVATE phrenic_io)
+
+add_executable(bench_distance bench_distance.cpp)
+target_link_libraries(bench_distance PRIVATE phrenic_registration phrenic_io)
+
+add_executable(bench_register bench_register.cpp)
+target_link_libraries(bench_register PRIVATE phrenic_pipeline)

@@ -1,12 +1,14 @@
 add_library(phrenic_pipeline
+  compare.cpp
   files.cpp
   mesh_stage.cpp
   pml_geometry.cpp
+  register.cpp
   scene.cpp
   simulate.cpp
 )
 target_include_directories(phrenic_pipeline PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(phrenic_pipeline PUBLIC phrenic_io phrenic_sim nlohmann_json::nlohmann_json
+target_link_libraries(phrenic_pipeline PUBLIC phrenic_io phrenic_registration phrenic_sim nlohmann_json::nlohmann_json
                       PRIVATE yaml-cpp)
 
 add_executable(phrenic main.cpp)

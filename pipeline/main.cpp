@@ -1,20 +1,28 @@
 // phrenic: the command-line tool. Exit status 0 on success, 2 for bad usage or bad input (one
 // "error:" line naming the file, the place and what was expected), 1 for a failure while running.
 #include <CLI/CLI.hpp>
+#include <Eigen/Geometry>
 
+#include <algorithm>
+#include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <sstream>
+#include <tuple>
 
 #include "io/errors.hpp"
 #include "io/lml.hpp"
 #include "io/pml.hpp"
 #include "io/surface_io.hpp"
 #include "io/validate.hpp"
+#include "pipeline/compare.hpp"
 #include "pipeline/files.hpp"
 #include "pipeline/mesh_stage.hpp"
+#include "pipeline/register.hpp"
 #include "pipeline/scene.hpp"
 #include "pipeline/simulate.hpp"
+#include "registration/distance.hpp"
 #include "sim/model.hpp"
 
 namespace {
@@ -122,6 +130,164 @@ int run_convert(const std::string& in, const std::string& out, const std::vector
   return 0;
 }
 
+// A number as the command line gave it.
+std::string text(double x) {
+  std::ostringstream out;
+  out << x;
+  return out.str();
+}
+
+// --threads N: 0 (every core) or more.
+void check_threads(int threads) {
+  if (threads < 0) throw io::InputError("--threads: expected 0 (every core) or a positive count, got " + std::to_string(threads));
+}
+
+// A surface to measure distances to: read, with triangles of positive area.
+io::Surface read_measurable_surface(const std::string& path) {
+  io::Surface s = io::read_surface(path).surface;
+  bool area = false;
+  for (const auto& t : s.triangles)
+    area = area || (s.vertices[t[1]] - s.vertices[t[0]]).cross(s.vertices[t[2]] - s.vertices[t[0]]).squaredNorm() > 0;
+  if (!area) throw io::InputError(path + ": no triangle of positive area (every triangle is degenerate)");
+  return s;
+}
+
+int run_distance(const std::string& surface_path, const std::string& points_path, const std::string& out, int threads) {
+  check_threads(threads);
+  if (!out.empty() && fs::is_directory(out)) throw io::InputError("--out " + out + ": is a folder; expected a CSV file name");
+  const auto start = std::chrono::steady_clock::now();
+  const io::Surface surface = read_measurable_surface(surface_path);
+  const std::vector<Eigen::Vector3d> points = pipeline::read_points(points_path);
+  const registration::SurfaceDistance to(surface);
+  const std::vector<registration::Closest> closest = to.closest_all(points, threads);
+  if (!out.empty()) {
+    pipeline::write_file_atomically(out, pipeline::distance_csv(points, closest));
+    std::cerr << "distance: wrote " << out << " (" << points.size() << " points)\n";
+    return 0;
+  }
+  std::vector<double> d(closest.size());
+  for (std::size_t i = 0; i < closest.size(); ++i) d[i] = closest[i].distance;
+  nlohmann::json j = pipeline::stats_json(pipeline::summarize(d), false);
+  j["signed_available"] = to.signed_available();
+  j["units"] = "mm";
+  j["surface"] = surface_path;
+  j["points"] = points_path;
+  j["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::cout << j.dump(2) << "\n";
+  return 0;
+}
+
+// The surface with its distances to the other one as per-vertex arrays (replacing any of the same name).
+io::Surface with_distances(io::Surface s, const pipeline::DirectedStats& d) {
+  auto put = [&](const std::string& name, const std::vector<double>& values) {
+    s.point_data.erase(std::remove_if(s.point_data.begin(), s.point_data.end(),
+                                      [&](const io::DataArray& a) { return a.name == name; }),
+                       s.point_data.end());
+    if (!values.empty()) s.point_data.push_back({name, 1, values});
+  };
+  put("Distance", d.vertex_distance);
+  put("Signed", d.vertex_signed);
+  return s;
+}
+
+int run_compare(const std::string& predicted_path, const std::string& reference_path, const std::string& out_dir,
+                const pipeline::CompareOptions& options, bool quiet) {
+  if (!(options.density_per_mm2 > 0) || !std::isfinite(options.density_per_mm2))
+    throw io::InputError("--sample-density: expected a number of samples per mm² > 0, got " + text(options.density_per_mm2));
+  if (!(options.cutoff_mm >= 0)) throw io::InputError("--cutoff: expected a distance ≥ 0 mm, got " + text(options.cutoff_mm));
+  check_threads(options.threads);
+  if (!out_dir.empty() && fs::exists(out_dir) && !fs::is_directory(out_dir))
+    throw io::InputError("--out " + out_dir + ": exists and is not a folder");
+  const io::Surface predicted = read_measurable_surface(predicted_path);
+  const io::Surface reference = read_measurable_surface(reference_path);
+  const pipeline::CompareResult r = pipeline::compare_surfaces(predicted, reference, options);
+  nlohmann::json j = pipeline::compare_json(r, options);
+  j["files"] = {{"predicted", predicted_path}, {"reference", reference_path}};
+  std::cout << j.dump(2) << "\n";
+  if (out_dir.empty()) return 0;
+  // Three files, each written atomically; if one fails, those already written go too.
+  fs::create_directories(out_dir);
+  const fs::path dir(out_dir);
+  std::vector<fs::path> written;
+  try {
+    for (const auto& [name, surface, d] : {std::tuple{"predicted.vtp", &predicted, &r.predicted_to_reference},
+                                           std::tuple{"reference.vtp", &reference, &r.reference_to_predicted}}) {
+      io::write_surface((dir / name).string(), with_distances(*surface, *d));
+      written.push_back(dir / name);
+    }
+    pipeline::write_file_atomically((dir / "compare.json").string(), j.dump(2) + "\n");
+  } catch (...) {
+    std::error_code ignored;
+    for (const auto& p : written) fs::remove(p, ignored);
+    throw;
+  }
+  if (!quiet) std::cerr << "compare: wrote " << (dir / "compare.json").string() << ", predicted.vtp, reference.vtp\n";
+  return 0;
+}
+
+// phrenic register: the template aligned and elastically matched to the target (docs/registration.md).
+struct RegisterArgs {
+  std::string template_path, target_path, out_dir, template_axes, target_axes, diaphragm;
+  std::vector<std::string> target_repairs;
+  bool similarity = false, quiet = false, no_self_intersections = false;
+  int threads = 0;
+  int match_vertices = pipeline::RegisterOptions{}.match_vertices;
+};
+
+int run_register(const RegisterArgs& a) {
+  check_threads(a.threads);
+  if (!a.out_dir.empty() && fs::exists(a.out_dir) && !fs::is_directory(a.out_dir))
+    throw io::InputError("--out " + a.out_dir + ": exists and is not a folder");
+  const auto start = std::chrono::steady_clock::now();
+  pipeline::RegisterInputs inputs;
+  inputs.templ = pipeline::load_template(a.template_path, a.template_axes, a.diaphragm);
+  inputs.target = pipeline::load_target(a.target_path, a.target_axes, a.target_repairs);
+  pipeline::RegisterOptions options;
+  options.similarity = a.similarity;
+  options.threads = a.threads;
+  options.self_intersections = !a.no_self_intersections;
+  if (a.match_vertices < 1) throw io::InputError("--match-vertices: expected a count >= 1, got " + std::to_string(a.match_vertices));
+  options.match_vertices = a.match_vertices;
+  const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  pipeline::RegisterResult r = pipeline::register_template(inputs, options);
+  r.timings.read_s = read_s;
+  const nlohmann::json j = pipeline::write_registration(a.out_dir, inputs, options, r);
+  if (a.out_dir.empty()) std::cout << j.dump(2) << "\n";
+  if (!a.quiet) {
+    const auto& t = inputs.templ;
+    const auto& rigid = r.rigid;
+    const auto& to = r.residuals.predicted_to_reference.area_weighted;
+    const auto& back = r.residuals.reference_to_predicted.area_weighted;
+    std::cerr << "register: template " << t.surface.vertices.size() << " particles, diaphragm "
+              << (t.diaphragm_name.empty() ? "" : "'" + t.diaphragm_name + "' ") << t.diaphragm.size() << " particles; target "
+              << inputs.target.surface.vertices.size() << " vertices, " << inputs.target.surface.triangles.size() << " triangles\n"
+              << "register: " << (a.similarity ? "similarity" : "rigid") << " (" << rigid.initialisation << "): "
+              << rigid.iterations << " iterations, rms " << rigid.rms_mm << " mm, scale " << rigid.transform.scale << "\n"
+              << "register: non-rigid: " << r.nonrigid.steps << " steps, rms " << (r.nonrigid.rms_history.empty() ? 0.0 : r.nonrigid.rms_history.back())
+              << " mm\n"
+              << "register: residual (area-weighted, mm) registered->target mean " << to.mean << " rms " << to.rms << " p95 " << to.p95
+              << " max " << to.max << "; target->registered mean " << back.mean << " rms " << back.rms << " p95 " << back.p95 << "\n"
+              << "register: quality: " << r.flipped_triangles << " flipped triangles, self-intersections " << r.before.self_intersections
+              << " -> " << r.after.self_intersections << ", min triangle quality " << r.before.min_triangle_quality << " -> "
+              << r.after.min_triangle_quality << "\n";
+    if (j.contains("scene")) std::cerr << "register: registered scene compiles: " << (j["scene"]["compiled"].get<bool>() ? "yes" : "no") << "\n";
+    for (const auto& w : r.warnings) std::cerr << "register: warning: " << w << "\n";
+    if (!a.out_dir.empty()) {
+      std::string files;
+      for (const auto& f : j["files"]) files += (files.empty() ? "" : ", ") + f.get<std::string>();
+      std::cerr << "register: wrote " << files << " in " << a.out_dir << " ("
+                << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s)\n";
+    }
+  }
+  if (!r.ok) {
+    std::string why;
+    for (const auto& f : r.failures) why += (why.empty() ? "" : "; ") + f;
+    std::cerr << "error: " << a.template_path << ": the registered model is rejected: " << why << "\n";
+    return 1;
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -155,6 +321,41 @@ int main(int argc, char** argv) {
   convert->add_option("--superior", superior, "superior axis for thoracic-face (default 0 0 1)")->expected(3);
   convert->add_flag("--quiet", quiet, "no report on stderr");
 
+  std::string surface_path, points_path, distance_out;
+  int threads = 0;
+  CLI::App* distance = app.add_subcommand("distance", "Distance from points (a mesh's vertices, or a CSV/XYZ file) to a surface");
+  distance->add_option("SURFACE", surface_path, "the surface measured to")->required();
+  distance->add_option("POINTS", points_path, "a surface file (its vertices) or a text file of points x,y,z (.csv .xyz .txt .pts)")->required();
+  distance->add_option("--out", distance_out, "CSV file: index,x,y,z,distance,signed_distance,closest_x,closest_y,closest_z (default: print summary JSON)");
+  distance->add_option("--threads", threads, "threads (0: every core)");
+
+  std::string predicted_path, reference_path, compare_out;
+  pipeline::CompareOptions compare_options;
+  CLI::App* compare = app.add_subcommand("compare", "Distances between two surfaces, both ways, area-weighted and per vertex");
+  compare->add_option("PREDICTED", predicted_path, "the predicted surface")->required();
+  compare->add_option("REFERENCE", reference_path, "the reference surface")->required();
+  compare->add_option("--out", compare_out, "folder for compare.json, predicted.vtp and reference.vtp (arrays Distance, Signed)");
+  compare->add_option("--sample-density", compare_options.density_per_mm2, "area samples per mm² (default 2; at most about 1e6 per surface)");
+  compare->add_option("--seed", compare_options.seed, "seed of the area sampling (default 1)");
+  compare->add_option("--cutoff", compare_options.cutoff_mm, "mm: farther than this a point has no counterpart (default 10)");
+  compare->add_option("--threads", compare_options.threads, "threads (0: every core)");
+  compare->add_flag("--quiet", quiet, "no report on stderr");
+
+  RegisterArgs reg;
+  CLI::App* registration = app.add_subcommand("register", "Align and elastically match a template (scene, PML or surface) to a diaphragm surface");
+  registration->add_option("--template", reg.template_path, "scene (.yaml), PML model or surface")->required();
+  registration->add_option("--target", reg.target_path, "the patient's diaphragm surface (any surface format, PML too)")->required();
+  registration->add_option("--out", reg.out_dir, "folder for registration.json and the registered model (default: print the JSON)");
+  registration->add_option("--template-axes", reg.template_axes, "template axes code, e.g. LSA (+x left, +y superior, +z anterior); a scene's measures by default");
+  registration->add_option("--target-axes", reg.target_axes, "target axes code, e.g. LPS (+x left, +y posterior, +z superior)");
+  registration->add_option("--diaphragm", reg.diaphragm, "the template's diaphragm component (default: the one named *diaphragm*)");
+  registration->add_option("--target-repair", reg.target_repairs, "repairs of the target, as convert --repair (thoracic-face uses --target-axes)");
+  registration->add_flag("--similarity", reg.similarity, "estimate a uniform scale too");
+  registration->add_flag("--no-self-intersections", reg.no_self_intersections, "skip the self-intersection check");
+  registration->add_option("--match-vertices", reg.match_vertices, "a diaphragm with fewer vertices is matched subdivided (default 500)");
+  registration->add_option("--threads", reg.threads, "threads (0: every core)");
+  registration->add_flag("--quiet", reg.quiet, "no summary on stderr");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -165,6 +366,9 @@ int main(int argc, char** argv) {
     if (*simulate) return run_simulate(scene, loads, out_dir, no_frames, quiet);
     if (*check) return run_check(mesh, json, no_self);
     if (*convert) return run_convert(in, out, repairs, superior, quiet);
+    if (*distance) return run_distance(surface_path, points_path, distance_out, threads);
+    if (*compare) return run_compare(predicted_path, reference_path, compare_out, compare_options, quiet);
+    if (*registration) return run_register(reg);
   } catch (const io::InputError& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 2;

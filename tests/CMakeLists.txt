@@ -11,6 +11,11 @@ add_executable(phrenic_tests
   test_samples.cpp
   test_surface_io.cpp
   test_validate.cpp
+  test_compare.cpp
+  test_distance.cpp
+  test_rigid.cpp
+  test_nonrigid.cpp
+  test_register.cpp
 )
 target_link_libraries(phrenic_tests PRIVATE phrenic_pipeline GTest::gtest_main yaml-cpp)
 target_compile_definitions(phrenic_tests PRIVATE
