@@ -874,3 +874,19 @@ TEST(RegisterStage, LoadsAreTurnedWithTheScene) {
   EXPECT_NE(e.find("loads.lml: load 1: a direction with held or free axes cannot be rotated"), std::string::npos) << e;
   EXPECT_EQ(test::file_names(refused.string()), std::vector<std::string>{});   // the partial folder is gone
 }
+
+// The same bits for any thread count (every query is answered on its own; the solves are serial).
+TEST(RegisterStage, SameBitsForAnyThreadCount) {
+  pipeline::RegisterInputs in;
+  in.templ = pipeline::load_template(samples("trunk-healthy.yaml"));
+  in.target = pipeline::load_target(test::camitk("diaphragm.pml"), "LSA");
+  std::vector<std::vector<Vector3d>> runs;
+  for (int threads : {1, 2}) {
+    pipeline::RegisterOptions o;
+    o.threads = threads;
+    runs.push_back(pipeline::register_template(in, o).positions);
+  }
+  ASSERT_EQ(runs[0].size(), runs[1].size());
+  for (size_t i = 0; i < runs[0].size(); ++i)
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(test::bits(runs[0][i][k]), test::bits(runs[1][i][k])) << i;
+}
