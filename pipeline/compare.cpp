@@ -342,8 +342,20 @@ CompareResult compare_surfaces(const io::Surface& predicted, const io::Surface& 
                                const CompareOptions& options) {
   check_options(options);
   const auto start = std::chrono::steady_clock::now();
+  const SurfaceDistance to_reference(reference);
+  const double build_s = seconds_since(start);
+  CompareResult r = compare_surfaces(predicted, reference, to_reference, options);
+  r.timings.build_s += build_s;   // both queries' construction, as without a prebuilt one
+  r.timings.total_s += build_s;
+  return r;
+}
+
+CompareResult compare_surfaces(const io::Surface& predicted, const io::Surface& reference,
+                               const SurfaceDistance& to_reference, const CompareOptions& options) {
+  check_options(options);
+  const auto start = std::chrono::steady_clock::now();
   CompareResult r;
-  const SurfaceDistance to_predicted(predicted), to_reference(reference);
+  const SurfaceDistance to_predicted(predicted);
   r.predicted.signed_available = to_predicted.signed_available();
   r.reference.signed_available = to_reference.signed_available();
   r.timings.build_s = seconds_since(start);

@@ -116,6 +116,9 @@ struct CompareResult {
 // range, a surface without triangles of positive area, or non-finite vertices.
 CompareResult compare_surfaces(const io::Surface& predicted, const io::Surface& reference,
                                const CompareOptions& options = {});
+// The same with the reference's distance query already built (registration builds it once).
+CompareResult compare_surfaces(const io::Surface& predicted, const io::Surface& reference,
+                               const registration::SurfaceDistance& to_reference, const CompareOptions& options);
 
 // The JSON of `phrenic compare` (keys in docs/compare.md); stable key order.
 nlohmann::json compare_json(const CompareResult& result, const CompareOptions& options);

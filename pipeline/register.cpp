@@ -514,7 +514,7 @@ RegisterResult register_template(const RegisterInputs& in, const RegisterOptions
   CompareOptions compare = opt.residuals;
   compare.threads = opt.threads;
   const io::Surface registered = diaphragm_at(T, r.positions);
-  r.residuals = compare_surfaces(registered, S.surface, compare);
+  r.residuals = compare_surfaces(registered, S.surface, target_distance, compare);
   const io::Surface rigid_only = diaphragm_at(T, r.rigid_positions);
   r.residuals_rigid = directed(S.surface, target_distance, rigid_only,
                                registration::sample_surface(rigid_only, compare.density_per_mm2, compare.seed), compare);
@@ -912,15 +912,6 @@ std::vector<std::string> write_registered_model(const std::string& folder, const
 
 namespace {
 
-// A folder removed when it goes out of scope, whatever happens.
-struct TemporaryFolder {
-  fs::path path;
-  ~TemporaryFolder() {
-    std::error_code ignored;
-    if (!path.empty()) fs::remove_all(path, ignored);
-  }
-};
-
 bool is_register_output(const std::string& name) {
   return name == "registration.json" || name.rfind("registered.", 0) == 0;
 }
@@ -973,7 +964,7 @@ json compile_check(const std::string& folder, const RegisterInputs& in, Register
 
 json write_registration(const std::string& out_dir, const RegisterInputs& in, const RegisterOptions& opt, RegisterResult& r) {
   const auto t0 = std::chrono::steady_clock::now();
-  TemporaryFolder folder;
+  RemovedFolder folder;
   const std::string tag = "register-" + std::to_string(::getpid());
   if (!out_dir.empty()) {
     fs::create_directories(out_dir);

@@ -139,15 +139,6 @@ struct Extremes {
   }
 };
 
-// A folder removed when the run leaves simulate(), by return or by exception.
-struct PartialFolder {
-  fs::path path;
-  ~PartialFolder() {
-    std::error_code ignored;
-    if (!path.empty()) fs::remove_all(path, ignored);
-  }
-};
-
 // What an earlier run wrote into the folder, so that no old frame sits beside new results.
 void remove_earlier_outputs(const fs::path& out) {
   for (const auto& entry : fs::directory_iterator(out)) {
@@ -169,7 +160,7 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
 
   // Files go to a hidden folder first and move into out_dir only when the run succeeds; the
   // folder goes away however the run ends.
-  PartialFolder folder;
+  RemovedFolder folder;
   const fs::path& partial = folder.path;
   if (!opt.out_dir.empty()) {
     fs::create_directories(opt.out_dir);
