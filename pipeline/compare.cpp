@@ -178,7 +178,7 @@ std::vector<std::string_view> fields_of(std::string_view line) {
 
 // The whole field as a number (no locale; a leading '+' allowed).
 bool number_in(std::string_view field, double& value) {
-  if (field.size() > 1 && field.front() == '+') field.remove_prefix(1);
+  if (field.size() > 1 && field.front() == '+' && field[1] != '-') field.remove_prefix(1);
   const auto result = std::from_chars(field.data(), field.data() + field.size(), value);
   return !field.empty() && result.ec == std::errc() && result.ptr == field.data() + field.size();
 }
@@ -327,11 +327,6 @@ DirectedStats directed(const io::Surface& to, const SurfaceDistance& to_distance
     used_distance.push_back(c.distance);
     if (classify(from.vertices[v], c, to, options) != Match::Matched) ++unmatched_vertices;
   }
-  // A sign that is not a number anywhere is no sign: the array is dropped rather than hold NaN.
-  if (std::any_of(r.vertex_signed.begin(), r.vertex_signed.end(), [](double s) { return !std::isfinite(s); })) {
-    r.signed_available = false;
-    r.vertex_signed.clear();
-  }
   r.vertices = summarize(used_distance);
   r.unmatched_vertex_share = used_distance.empty() ? 0.0 : double(unmatched_vertices) / double(used_distance.size());
   r.max = std::max(ns ? r.area_weighted.max : 0.0, used_distance.empty() ? 0.0 : r.vertices.max);
@@ -353,6 +348,9 @@ CompareResult compare_surfaces(const io::Surface& predicted, const io::Surface& 
 CompareResult compare_surfaces(const io::Surface& predicted, const io::Surface& reference,
                                const SurfaceDistance& to_reference, const CompareOptions& options) {
   check_options(options);
+  if (to_reference.triangle_count() != int(reference.triangles.size()))
+    throw std::invalid_argument("compare: the reference's distance query has " + std::to_string(to_reference.triangle_count()) +
+                                " triangles, the reference " + std::to_string(reference.triangles.size()));
   const auto start = std::chrono::steady_clock::now();
   CompareResult r;
   const SurfaceDistance to_predicted(predicted);

@@ -517,7 +517,8 @@ RegisterResult register_template(const RegisterInputs& in, const RegisterOptions
   r.residuals = compare_surfaces(registered, S.surface, target_distance, compare);
   const io::Surface rigid_only = diaphragm_at(T, r.rigid_positions);
   r.residuals_rigid = directed(S.surface, target_distance, rigid_only,
-                               registration::sample_surface(rigid_only, compare.density_per_mm2, compare.seed), compare);
+                               registration::sample_surface(rigid_only, r.residuals.predicted.density_per_mm2, compare.seed),
+                               compare);
   r.residual.assign(x0.size(), -1.0);
   const auto& d = r.residuals.predicted_to_reference.vertex_distance;
   for (size_t k = 0; k < T.diaphragm.size() && k < d.size(); ++k) r.residual[T.diaphragm[k]] = d[k];

@@ -16,8 +16,8 @@ namespace {
 
 using Eigen::Vector3d;
 
-// A triangle is "thin" when its area is small against its longest edge (the sine of its largest
-// angle below about 1e-2, or zero area): the fast path's dot-product region tests and its
+// A triangle is "thin" when its area is small against its longest edge (2·area / longest² ≤ 1e-2,
+// about the sine of its smallest angle for a needle; or zero area): the fast path's dot-product region tests and its
 // normal lose accuracy there (the normal of a sliver of height w and length L is only known to
 // about eps·L/w in double), so thin triangles take the exact path below.
 bool is_thin(const Vector3d& a, const Vector3d& b, const Vector3d& c) {

@@ -58,6 +58,7 @@ struct Moving {
   std::vector<Vector4d> v;                   // [(x − centre) / scale, 1]
   std::vector<std::array<int, 3>> triangles; // compact indices
   std::vector<std::array<int, 2>> edges;     // unique, first < second
+  bool oriented = false;                     // consistently oriented (normals comparable with sign)
   Vector3d centre = Vector3d::Zero();
   double scale = 1;
 };
@@ -90,6 +91,7 @@ std::string reduce(const io::Surface& surface, Moving& m) {
   std::sort(m.edges.begin(), m.edges.end());
   m.edges.erase(std::unique(m.edges.begin(), m.edges.end()), m.edges.end());
   if (m.edges.empty()) return "the moving surface has no edges";
+  m.oriented = consistently_oriented(surface);
   for (int i : m.original) m.centre += surface.vertices[i];
   m.centre /= double(m.original.size());
   double r2 = 0;
@@ -230,8 +232,8 @@ Correspondences correspond(const Moving& m, const io::Surface& deformed, const i
   const std::vector<Closest> closest = target_distance.closest_all(p, o.threads, hints);
   const std::vector<Vector3d> normal = vertex_normals(deformed);
   const double min_cos = std::cos(o.max_normal_angle_deg * M_PI / 180);
-  // An unoriented target (no consistent orientation) can only be compared up to sign.
-  const bool oriented = target_distance.signed_available();
+  // Normals of an unoriented surface (either one) can only be compared up to sign.
+  const bool oriented = target_distance.signed_available() && m.oriented;
   Correspondences c;
   c.u.resize(p.size());
   c.w.assign(p.size(), 0.0);

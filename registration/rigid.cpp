@@ -85,18 +85,6 @@ std::string degeneracy(const Shape& shape, const std::string& which) {
   return "";
 }
 
-// Whether every edge is used at most once in each direction (consistent orientation, no edge of
-// three or more triangles): then normals can be compared with their sign.
-bool consistently_oriented(const io::Surface& s) {
-  std::vector<std::pair<int, int>> directed;
-  directed.reserve(3 * s.triangles.size());
-  for (const auto& f : s.triangles)
-    for (int k = 0; k < 3; ++k)
-      if (f[k] != f[(k + 1) % 3]) directed.emplace_back(f[k], f[(k + 1) % 3]);
-  std::sort(directed.begin(), directed.end());
-  return std::adjacent_find(directed.begin(), directed.end()) == directed.end();
-}
-
 // The target's normal at a closest point: its vertex normals interpolated over the closest
 // triangle (smooth: on a noisy target the face normals tilt, and a point-to-plane step along a
 // tilted face normal pushes sideways), or the face normal when the target is not consistently
@@ -401,6 +389,18 @@ std::vector<int> strided(const std::vector<int>& items, int count) {
 }
 
 }  // namespace
+
+// Whether every edge is used at most once in each direction (consistent orientation, no edge of
+// three or more triangles): then normals can be compared with their sign.
+bool consistently_oriented(const io::Surface& s) {
+  std::vector<std::pair<int, int>> directed;
+  directed.reserve(3 * s.triangles.size());
+  for (const auto& f : s.triangles)
+    for (int k = 0; k < 3; ++k)
+      if (f[k] != f[(k + 1) % 3]) directed.emplace_back(f[k], f[(k + 1) % 3]);
+  std::sort(directed.begin(), directed.end());
+  return std::adjacent_find(directed.begin(), directed.end()) == directed.end();
+}
 
 std::vector<Eigen::Vector3d> vertex_normals(const io::Surface& surface) {
   std::vector<V3> normals(surface.vertices.size(), V3::Zero());

@@ -71,6 +71,10 @@ struct RigidResult {
 RigidResult align_rigid(const io::Surface& moving, const io::Surface& target,
                         const SurfaceDistance& target_distance, const RigidOptions& options);
 
+// Whether every edge is used at most once in each direction (consistent orientation, no edge of
+// three or more triangles): then normals can be compared with their sign.
+bool consistently_oriented(const io::Surface& surface);
+
 // Area-weighted unit vertex normals of a surface (zero for a vertex of no triangle of positive area).
 std::vector<Eigen::Vector3d> vertex_normals(const io::Surface& surface);
 
