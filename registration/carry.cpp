@@ -7,6 +7,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <system_error>
 #include <thread>
 
 namespace phrenic::registration {
@@ -155,10 +156,16 @@ std::vector<Vec3> carry_displacement(const std::vector<Vec3>& sources, const std
   const size_t work = points.size() * size_t(m);
   const unsigned hardware = std::max(1u, std::thread::hardware_concurrency());
   const size_t threads = work < 2'000'000 ? 1 : std::min<size_t>(hardware, points.size());
+  // Slice t of the points to thread t; a slice whose thread cannot be started is done here.
   std::vector<std::thread> pool;
-  for (size_t t = 1; t < threads; ++t)
-    pool.emplace_back(evaluate, points.size() * t / threads, points.size() * (t + 1) / threads);
+  std::size_t started = 1;
+  try {
+    for (; started < threads; ++started)
+      pool.emplace_back(evaluate, points.size() * started / threads, points.size() * (started + 1) / threads);
+  } catch (const std::system_error&) {
+  }
   evaluate(0, points.size() / threads);
+  if (started < threads) evaluate(points.size() * started / threads, points.size());
   for (auto& t : pool) t.join();
   return out;
 }

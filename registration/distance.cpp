@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <system_error>
 #include <thread>
 
 namespace phrenic::registration {
@@ -462,7 +463,11 @@ std::vector<Closest> SurfaceDistance::closest_all(const std::vector<Vector3d>& p
       for (std::size_t i = c * kChunk; i < std::min(points.size(), (c + 1) * kChunk); ++i) answer(i);
   };
   std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  try {
+    for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  } catch (const std::system_error&) {
+    // No more threads to be had: the ones started and this one share the chunks left.
+  }
   work();
   for (auto& t : pool) t.join();
   return out;

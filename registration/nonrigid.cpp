@@ -179,10 +179,17 @@ class Solver {
   std::string solve(const Sparse& A, const Transforms& B, Transforms& X, int& iterations) {
     std::ostringstream why;
     if (kind_ == NonrigidSolver::LDLT) {
-      if (!analysed_) ldlt_.analyzePattern(A);
+      // A piece of the surface with every correspondence dropped has a singular block (only the
+      // stiffness): a tiny pull toward the previous transforms (ε I, ε X) keeps it where it was,
+      // as the warm-started conjugate gradients do, instead of collapsing it.
+      Sparse regularised = A;
+      const double epsilon = 1e-10 * A.diagonal().cwiseAbs().maxCoeff();
+      for (int k = 0; k < regularised.rows(); ++k) regularised.coeffRef(k, k) += epsilon;
+      if (!analysed_) ldlt_.analyzePattern(regularised);
       analysed_ = true;
-      ldlt_.factorize(A);
-      if (ldlt_.info() == Eigen::Success) X = ldlt_.solve(B);
+      ldlt_.factorize(regularised);
+      const Transforms rhs = B + epsilon * X;
+      if (ldlt_.info() == Eigen::Success) X = ldlt_.solve(rhs);
       if (ldlt_.info() != Eigen::Success || !X.allFinite()) return "the LDLT factorisation failed";
       return "";
     }

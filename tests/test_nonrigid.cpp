@@ -433,6 +433,28 @@ TEST(Nonrigid, LdltAgreesWithConjugateGradients) {
   EXPECT_GT((a.vertices.front() - coarse.vertices.front()).norm(), 1);  // the others moved
 }
 
+// A second piece of the template 1 m away has every correspondence rejected (too far): its block
+// of the normal equations is the stiffness alone, singular. Both solvers must leave it where it
+// was, not collapse it onto the centroid.
+TEST(Nonrigid, APieceWithoutCorrespondencesStaysPut) {
+  const Shapes& s = shapes();
+  io::Surface two = grid(25, dome, false);
+  const io::Surface far = two;
+  const int base = int(two.vertices.size());
+  for (const auto& v : far.vertices) two.vertices.push_back(v + Vector3d(1000, 0, 0));
+  for (const auto& t : far.triangles) two.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+  for (const NonrigidSolver solver : {NonrigidSolver::ConjugateGradient, NonrigidSolver::LDLT}) {
+    NonrigidOptions o;
+    o.solver = solver;
+    const NonrigidResult r = match_nonrigid(two, s.target, s.target_distance, o);
+    ASSERT_TRUE(r.ok) << r.message;
+    double moved = 0;
+    for (int i = base; i < int(two.vertices.size()); ++i) moved = std::max(moved, (r.vertices[i] - two.vertices[i]).norm());
+    EXPECT_LT(moved, 1e-3) << (solver == NonrigidSolver::LDLT ? "LDLT" : "CG");
+    EXPECT_GT((r.vertices.front() - two.vertices.front()).norm(), 1);  // the near piece matched
+  }
+}
+
 TEST(Nonrigid, BadOptionsAndInputsFailWithAMessage) {
   const Shapes& s = shapes();
   const auto fails = [&](const NonrigidOptions& o, const std::string& what, const io::Surface* moving = nullptr) {
