@@ -720,52 +720,14 @@ YAML::Node vector_node(const Vector3d& v) {
   return n;
 }
 
-// The particles a selection picks, as sim::compile resolves it (components' particles and the
-// ids, optionally only those on the components' rim, inside the box).
-std::vector<int> resolve_selection(const sim::GeometrySpec& g, const sim::Selection& s) {
-  std::set<int> chosen;
-  std::vector<Tri> tris;
-  std::map<std::string, const sim::GeometrySpec::Component*> by_name;
-  for (const auto& c : g.components) by_name[c.name] = &c;
-  std::map<int, int> by_id;
-  for (size_t p = 0; p < g.ids.size(); ++p) by_id[g.ids[p]] = int(p);
-  auto add = [&](const sim::GeometrySpec::Component& c) {
-    chosen.insert(c.particles.begin(), c.particles.end());
-    for (const auto& t : c.triangles) chosen.insert(t.begin(), t.end());
-    for (const auto& e : c.segments) chosen.insert(e.begin(), e.end());
-    tris.insert(tris.end(), c.triangles.begin(), c.triangles.end());
-  };
-  if (s.components.empty() && s.ids.empty()) {
-    for (int p = 0; p < int(g.positions.size()); ++p) chosen.insert(p);
-    for (const auto& c : g.components) tris.insert(tris.end(), c.triangles.begin(), c.triangles.end());
-  }
-  for (const auto& name : s.components)
-    if (by_name.count(name)) add(*by_name[name]);
-  for (int id : s.ids)
-    if (by_id.count(id)) chosen.insert(by_id[id]);
-  if (s.boundary_only) {
-    sim::drop_degenerate_and_duplicate(tris);
-    std::set<int> rim;
-    for (const auto& [edge, count] : sim::edge_counts(tris))
-      if (count == 1) rim.insert({edge.first, edge.second});
-    std::set<int> kept;
-    for (int p : chosen)
-      if (rim.count(p)) kept.insert(p);
-    chosen = kept;
-  }
-  std::vector<int> ids;
-  for (int p : chosen)
-    if ((g.positions[p].array() >= s.min.array()).all() && (g.positions[p].array() <= s.max.array()).all())
-      ids.push_back(g.ids[p]);
-  std::sort(ids.begin(), ids.end());
-  return ids;
-}
-
 // A selection with a box, which holds in the template's frame only, as the explicit ids it picks there.
 void resolve_box(YAML::Node node, const sim::GeometrySpec& g, const sim::Selection& s) {
   if (!node || !node.IsMap() || (!node["min"] && !node["max"])) return;
   YAML::Node ids(YAML::NodeType::Sequence);
-  for (int id : resolve_selection(g, s)) ids.push_back(id);
+  std::vector<int> picked;
+  for (int p : sim::select_particles(g, s)) picked.push_back(g.ids[p]);
+  std::sort(picked.begin(), picked.end());
+  for (int id : picked) ids.push_back(id);
   ids.SetStyle(YAML::EmitterStyle::Flow);
   for (const char* key : {"components", "ids", "boundary_only", "min", "max"}) node.remove(key);
   node["ids"] = ids;

@@ -578,4 +578,8 @@ State initial_state(const Model& model) {
   return s;
 }
 
+std::vector<int> select_particles(const GeometrySpec& geometry, const Selection& selection) {
+  return resolve(Index(geometry), selection, "selection");
+}
+
 }  // namespace phrenic::sim

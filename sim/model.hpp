@@ -129,6 +129,10 @@ void add_volume_gradient(const Model& model, const Model::Volume& v, const std::
 
 // Validates the spec and precomputes the rest configuration; throws CompileError.
 Model compile(const SceneSpec& spec);
+
+// The particles (indices into geometry.positions, ascending) a selection picks, exactly as
+// compile() resolves it; CompileError for a component or id the geometry does not have.
+std::vector<int> select_particles(const GeometrySpec& geometry, const Selection& selection);
 // The state at rest, t = 0.
 State initial_state(const Model& model);
 

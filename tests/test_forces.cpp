@@ -242,7 +242,7 @@ SceneSpec ball_scene(const Ball& b, double k, double pressure, double elastance)
 }
 
 // Central differences of E over the free coordinates compared with the pressure forces.
-void expect_pressure_is_energy_gradient(const Model& model, std::vector<Vec3> x, double a,
+void expect_pressure_is_energy_gradient(const Model& model, const std::vector<Vec3>& x, double a,
                                         const std::function<double(const std::vector<Vec3>&)>& volume,
                                         double v0, double h) {
   const auto& vol = model.volumes[0];
@@ -253,21 +253,12 @@ void expect_pressure_is_energy_gradient(const Model& model, std::vector<Vec3> x,
   std::vector<Vec3> total(model.n), internal(model.n);
   position_forces(model, x, a, total);
   internal_forces(model, x, a, internal);
-  std::vector<Vec3> pressure(model.n), fd(model.n, Vec3::Zero());
+  std::vector<Vec3> pressure(model.n), fd = test::central_differences(energy, x, h);
   for (int p = 0; p < model.n; ++p) pressure[p] = total[p] - internal[p];
   double worst = 0;
   for (int p = 0; p < model.n; ++p) {
-    if (model.free_axes[p].isZero()) continue;
-    for (int k = 0; k < 3; ++k) {
-      const double keep = x[p][k];
-      x[p][k] = keep + h;
-      const double plus = energy(x);
-      x[p][k] = keep - h;
-      const double minus = energy(x);
-      x[p][k] = keep;
-      fd[p][k] = -(plus - minus) / (2 * h);
-    }
-    worst = std::max(worst, (pressure[p] - fd[p]).norm());
+    fd[p] = model.free_axes[p].isZero() ? Vec3::Zero() : Vec3(-fd[p]);  // the force: −∂E/∂x, free particles
+    if (!model.free_axes[p].isZero()) worst = std::max(worst, (pressure[p] - fd[p]).norm());
   }
   const double scale = max_norm(fd);
   ASSERT_GT(scale, 0);

@@ -13,6 +13,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <set>
 #include <sstream>
 #include <string>
@@ -23,6 +24,25 @@
 #include "io/errors.hpp"
 
 namespace phrenic::test {
+
+// ---- derivatives ---------------------------------------------------------------------------
+
+// The gradient of f at x by central differences of step h, one coordinate at a time.
+inline std::vector<Eigen::Vector3d> central_differences(
+    const std::function<double(const std::vector<Eigen::Vector3d>&)>& f, std::vector<Eigen::Vector3d> x, double h) {
+  std::vector<Eigen::Vector3d> g(x.size());
+  for (size_t i = 0; i < x.size(); ++i)
+    for (int k = 0; k < 3; ++k) {
+      const double keep = x[i][k];
+      x[i][k] = keep + h;
+      const double plus = f(x);
+      x[i][k] = keep - h;
+      const double minus = f(x);
+      x[i][k] = keep;
+      g[i][k] = (plus - minus) / (2 * h);
+    }
+  return g;
+}
 
 // ---- files ---------------------------------------------------------------------------------
 

@@ -320,22 +320,6 @@ TEST(VolumePlaneCapped, EqualsTheClosedSolidVolume) {
 // product is linear in each of its vertices) and the plane-capped volume is quadratic in each,
 // so central differences are exact up to round-off: the tolerance is a round-off one.
 
-std::vector<Vec3> central_differences(const std::function<double(const std::vector<Vec3>&)>& f,
-                                      std::vector<Vec3> x, double h) {
-  std::vector<Vec3> g(x.size());
-  for (size_t i = 0; i < x.size(); ++i)
-    for (int k = 0; k < 3; ++k) {
-      const double keep = x[i][k];
-      x[i][k] = keep + h;
-      const double plus = f(x);
-      x[i][k] = keep - h;
-      const double minus = f(x);
-      x[i][k] = keep;
-      g[i][k] = (plus - minus) / (2 * h);
-    }
-  return g;
-}
-
 double max_difference(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   double m = 0;
   for (size_t i = 0; i < a.size(); ++i) m = std::max(m, (a[i] - b[i]).norm());
@@ -351,7 +335,7 @@ TEST(VolumeGradient, MatchesCentralDifferences) {
     const Vec3 o = m->x[0] + Vec3(3, -2, 5);   // any fixed origin
     std::vector<Vec3> g(m->x.size(), Vec3::Zero());
     volume_gradient(m->x, m->tris, o, g);
-    const auto fd = central_differences(
+    const auto fd = test::central_differences(
         [&](const std::vector<Vec3>& x) { return mesh_volume(x, m->tris, o); }, m->x, 0.5);
     EXPECT_LT(max_difference(g, fd), 1e-9 * max_norm(g));
     // The gradient of a closed surface's volume sums to zero (translation invariance) and
@@ -377,7 +361,7 @@ TEST(VolumeGradient, AddVolumeGradientScalesAndAccumulates) {
   const double scale = -2.5;
   std::vector<Vec3> grad(m.x.size(), Vec3(1, 2, 3));   // accumulates onto what is there
   add_volume_gradient(model, v, m.x, scale, grad);
-  const auto fd = central_differences(
+  const auto fd = test::central_differences(
       [&](const std::vector<Vec3>& x) { return volume_of(model, v, x); }, m.x, 0.25);
   std::vector<Vec3> expected(m.x.size());
   for (size_t i = 0; i < fd.size(); ++i) expected[i] = Vec3(1, 2, 3) + scale * fd[i];
@@ -392,7 +376,7 @@ TEST(VolumeGradient, PlaneCappedMatchesCentralDifferences) {
   const double top = 95;
   std::vector<Vec3> g(m.x.size(), Vec3::Zero());
   plane_capped_gradient(m.x, m.tris, s, top, 1.0, g);
-  const auto fd = central_differences(
+  const auto fd = test::central_differences(
       [&](const std::vector<Vec3>& x) { return plane_capped_volume(x, m.tris, s, top); }, m.x, 0.5);
   EXPECT_LT(max_difference(g, fd), 1e-9 * max_norm(fd));
 
