@@ -1757,24 +1757,17 @@ void check_writable(const std::string& path, const Surface& s, bool point_data, 
       }
     }
   }
-  for (std::size_t t = 0; t < s.triangles.size(); ++t) {
-    for (int v : s.triangles[t]) {
-      if (v < 0 || static_cast<std::size_t>(v) >= n) {
-        throw std::invalid_argument(path + ": triangle " + str(t) + " refers to vertex " +
-                                    std::to_string(v) + " but there are " + str(n) +
-                                    " vertices; nothing written");
-      }
-    }
-  }
-  for (std::size_t l = 0; l < s.lines.size(); ++l) {
-    for (int v : s.lines[l]) {
-      if (v < 0 || static_cast<std::size_t>(v) >= n) {
-        throw std::invalid_argument(path + ": line " + str(l) + " refers to vertex " +
-                                    std::to_string(v) + " but there are " + str(n) +
-                                    " vertices; nothing written");
-      }
-    }
-  }
+  // Every corner of every cell (triangles, line segments) names an existing vertex.
+  const auto check_cells = [&](const auto& cells, const char* what) {
+    for (std::size_t c = 0; c < cells.size(); ++c)
+      for (int v : cells[c])
+        if (v < 0 || static_cast<std::size_t>(v) >= n)
+          throw std::invalid_argument(path + ": " + what + " " + str(c) + " refers to vertex " +
+                                      std::to_string(v) + " but there are " + str(n) +
+                                      " vertices; nothing written");
+  };
+  check_cells(s.triangles, "triangle");
+  check_cells(s.lines, "line");
   if (!s.triangle_region.empty()) {
     if (s.triangle_region.size() != s.triangles.size()) {
       throw std::invalid_argument(path + ": " + str(s.triangle_region.size()) +
