@@ -263,8 +263,9 @@ int run_register(const RegisterArgs& a) {
               << inputs.target.surface.vertices.size() << " vertices, " << inputs.target.surface.triangles.size() << " triangles\n"
               << "register: " << (a.similarity ? "similarity" : "rigid") << " (" << rigid.initialisation << "): "
               << rigid.iterations << " iterations, rms " << rigid.rms_mm << " mm, scale " << rigid.transform.scale << "\n"
-              << "register: non-rigid: " << r.nonrigid.steps << " steps, rms " << (r.nonrigid.rms_history.empty() ? 0.0 : r.nonrigid.rms_history.back())
-              << " mm\n"
+              << "register: non-rigid: " << r.nonrigid.affine_steps << " affine steps (" << r.nonrigid.rim_pairs_at_start << " of "
+              << r.nonrigid.rim_vertices << " rim vertices paired), " << r.nonrigid.steps << " steps, rms "
+              << (r.nonrigid.rms_history.empty() ? 0.0 : r.nonrigid.rms_history.back()) << " mm\n"
               << "register: residual (area-weighted, mm) registered->target mean " << to.mean << " rms " << to.rms << " p95 " << to.p95
               << " max " << to.max << "; target->registered mean " << back.mean << " rms " << back.rms << " p95 " << back.p95 << "\n"
               << "register: quality: " << r.flipped_triangles << " flipped triangles, self-intersections " << r.before.self_intersections

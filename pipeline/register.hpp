@@ -112,6 +112,12 @@ struct RegisterOptions {
     // ICP onto a deformed diaphragm: trimming the worst 30 % (not 10 %) keeps the pose from
     // sliding toward the deformation (docs/registration.md: vertex error 9.6 → 3.7 mm at 20 mm).
     rigid.trim_fraction = 0.3;
+    // Rim pairs and the affine stage recover the stretch and shear of a smooth deformation that
+    // closest points cannot see; a stiffness schedule starting at 2 (not 5) slides less
+    // (docs/registration.md: vertex error 3.8 → 1.5 mm at 20 mm on the ground truth).
+    nonrigid.rim_distance_mm = 20;
+    nonrigid.affine_steps = 20;
+    nonrigid.stiffness = {2, 1, 0.5, 0.2};
   }
 };
 

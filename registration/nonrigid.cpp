@@ -1,6 +1,7 @@
 #include "registration/nonrigid.hpp"
 
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 #include <Eigen/IterativeLinearSolvers>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
@@ -18,9 +19,9 @@ namespace phrenic::registration {
 namespace {
 
 using Eigen::Vector3d;
+using Transforms = Eigen::Matrix<double, Eigen::Dynamic, 3>;  // 4m × 3: X_i in rows 4i..4i+3
 using Eigen::Vector4d;
 using Sparse = Eigen::SparseMatrix<double>;
-using Transforms = Eigen::Matrix<double, Eigen::Dynamic, 3>;  // 4m × 3: X_i in rows 4i..4i+3
 
 // Why the options cannot be used, or "" when they can.
 std::string check_options(const NonrigidOptions& o) {
@@ -47,6 +48,13 @@ std::string check_options(const NonrigidOptions& o) {
     return bad("solver_tolerance", o.solver_tolerance, "in (0, 1)");
   if (o.max_solver_iterations < 1) return bad("max_solver_iterations", o.max_solver_iterations, ">= 1");
   if (o.threads < 0) return bad("threads", o.threads, ">= 0 (0: all cores)");
+  if (!(o.rim_distance_mm >= 0) || !std::isfinite(o.rim_distance_mm))
+    return bad("rim_distance_mm", o.rim_distance_mm, "a finite value >= 0 mm (0: no rim pairs)");
+  if (!(o.rim_weight > 0) || !std::isfinite(o.rim_weight)) return bad("rim_weight", o.rim_weight, "a finite value > 0");
+  if (o.affine_steps < 0) return bad("affine_steps", o.affine_steps, ">= 0");
+  if (!(o.affine_trim >= 0 && o.affine_trim <= 0.9)) return bad("affine_trim", o.affine_trim, "in [0, 0.9]");
+  if (!(o.affine_min_rim_share >= 0 && o.affine_min_rim_share <= 1))
+    return bad("affine_min_rim_share", o.affine_min_rim_share, "in [0, 1]");
   return "";
 }
 
@@ -58,6 +66,8 @@ struct Moving {
   std::vector<Vector4d> v;                   // [(x − centre) / scale, 1]
   std::vector<std::array<int, 3>> triangles; // compact indices
   std::vector<std::array<int, 2>> edges;     // unique, first < second
+  std::vector<int> rim;                      // compact indices of the vertices on a boundary edge
+  std::vector<std::array<int, 2>> rim_neighbours;  // per rim vertex: the two ends of its rim edges (-1: none)
   bool oriented = false;                     // consistently oriented (normals comparable with sign)
   Vector3d centre = Vector3d::Zero();
   double scale = 1;
@@ -89,6 +99,20 @@ std::string reduce(const io::Surface& surface, Moving& m) {
     }
   }
   std::sort(m.edges.begin(), m.edges.end());
+  // an edge listed once belongs to one triangle: a boundary edge
+  std::vector<std::array<int, 2>> ends(m.original.size(), {-1, -1});
+  const auto add_end = [&](int at, int other) { ends[at][ends[at][0] < 0 ? 0 : 1] = other; };
+  for (std::size_t k = 0; k < m.edges.size(); ++k) {
+    const bool once = (k == 0 || m.edges[k - 1] != m.edges[k]) && (k + 1 == m.edges.size() || m.edges[k + 1] != m.edges[k]);
+    if (!once) continue;
+    add_end(m.edges[k][0], m.edges[k][1]);
+    add_end(m.edges[k][1], m.edges[k][0]);
+  }
+  for (std::size_t i = 0; i < ends.size(); ++i)
+    if (ends[i][0] >= 0) {
+      m.rim.push_back(int(i));
+      m.rim_neighbours.push_back(ends[i]);
+    }
   m.edges.erase(std::unique(m.edges.begin(), m.edges.end()), m.edges.end());
   if (m.edges.empty()) return "the moving surface has no edges";
   m.oriented = consistently_oriented(surface);
@@ -222,18 +246,88 @@ std::vector<Vector3d> deformed(const Moving& m, const Transforms& X) {
   return p;
 }
 
-// The closest points of the deformed vertices and which of them are kept.
+// The closest points of the deformed vertices, which are kept, and what the affine stage weighs
+// them with: the target's normal (a point-to-plane term) or, for a rim pair, the rim's tangent
+// (a point-to-line term).
 struct Correspondences {
-  std::vector<Vector3d> u;        // closest points, normalised coordinates
-  std::vector<double> w;          // 1 kept, 0 rejected
-  std::vector<int> triangle;      // closest target triangle (the next query's hints)
-  int kept = 0, far = 0, turned = 0, on_boundary = 0;
+  std::vector<Vector3d> u;              // closest points, normalised coordinates
+  std::vector<double> w;                // weight; 0: rejected
+  std::vector<Vector3d> normal;         // the target's unit normal at u (surface pairs)
+  std::vector<Vector3d> tangent;        // the target rim's unit tangent at u (rim pairs), else zero
+  std::vector<double> distance;         // mm, to u
+  std::vector<int> triangle;            // closest target triangle (the next query's hints)
+  int kept = 0, far = 0, turned = 0, on_boundary = 0, rims = 0;
   double rms_mm = std::numeric_limits<double>::quiet_NaN();  // over the kept ones
 };
 
+// The target's boundary: its edges of one triangle, each with that triangle.
+struct TargetRim {
+  std::vector<std::array<Vector3d, 2>> segments;
+  std::vector<int> triangle;
+};
+
+TargetRim target_rim(const io::Surface& target) {
+  std::vector<std::array<int, 3>> edges;   // (low, high, triangle)
+  for (std::size_t t = 0; t < target.triangles.size(); ++t)
+    for (int k = 0; k < 3; ++k) {
+      const int a = target.triangles[t][k], b = target.triangles[t][(k + 1) % 3];
+      if (a != b) edges.push_back({std::min(a, b), std::max(a, b), int(t)});
+    }
+  std::sort(edges.begin(), edges.end());
+  TargetRim rim;
+  const auto same = [&](std::size_t i, std::size_t j) { return edges[i][0] == edges[j][0] && edges[i][1] == edges[j][1]; };
+  for (std::size_t k = 0; k < edges.size(); ++k)
+    if ((k == 0 || !same(k - 1, k)) && (k + 1 == edges.size() || !same(k + 1, k))) {
+      rim.segments.push_back({target.vertices[edges[k][0]], target.vertices[edges[k][1]]});
+      rim.triangle.push_back(edges[k][2]);
+    }
+  return rim;
+}
+
+// The closest point to p on the rim: (point, unit tangent, triangle), by testing every segment.
+struct RimPoint {
+  Vector3d point, tangent;
+  int triangle = -1;
+  double distance = std::numeric_limits<double>::infinity();
+};
+
+RimPoint closest_on_rim(const TargetRim& rim, const Vector3d& p) {
+  RimPoint best;
+  double best2 = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < rim.segments.size(); ++k) {
+    const Vector3d& a = rim.segments[k][0];
+    const Vector3d ab = rim.segments[k][1] - a;
+    const double length2 = ab.squaredNorm();
+    if (!(length2 > 0)) continue;
+    const Vector3d x = a + std::clamp((p - a).dot(ab) / length2, 0.0, 1.0) * ab;
+    const double d2 = (p - x).squaredNorm();
+    if (d2 < best2) {
+      best2 = d2;
+      best.point = x;
+      best.tangent = ab / std::sqrt(length2);
+      best.triangle = rim.triangle[k];
+    }
+  }
+  best.distance = std::sqrt(best2);
+  return best;
+}
+
+Closest rim_closest(const RimPoint& r) {
+  Closest c;
+  c.point = r.point;
+  c.distance = r.distance;
+  c.triangle = r.triangle;
+  return c;
+}
+
+constexpr double kRimAlignment = 0.866;   // cos 30°: rim pairs need rims within 30° of parallel
+
+// Every vertex against the target: its closest point, kept unless too far, turned away or on the
+// target's boundary; then, with rim_distance_mm > 0, each moving boundary vertex within that
+// distance of the target's boundary takes its closest point there instead (weight rim_weight).
 // `deformed` is the moving surface reduced (m.triangles) at its current positions.
-Correspondences correspond(const Moving& m, const io::Surface& deformed, const io::Surface& target,
-                           const SurfaceDistance& target_distance, const NonrigidOptions& o,
+Correspondences correspond(const Moving& m, const io::Surface& deformed, const SurfaceDistance& target_distance,
+                           const TargetNormals& target_normals, const TargetRim& rim, const NonrigidOptions& o,
                            const std::vector<int>& hints) {
   const std::vector<Vector3d>& p = deformed.vertices;
   const std::vector<Closest> closest = target_distance.closest_all(p, o.threads, hints);
@@ -241,40 +335,109 @@ Correspondences correspond(const Moving& m, const io::Surface& deformed, const i
   const double min_cos = std::cos(o.max_normal_angle_deg * M_PI / 180);
   // Normals of an unoriented surface (either one) can only be compared up to sign.
   const bool oriented = target_distance.signed_available() && m.oriented;
+  const auto turned = [&](const Vector3d& target_normal, std::size_t i) {
+    const double norms = target_normal.norm() * normal[i].norm();
+    if (!(norms > 0)) return false;
+    const double cos = target_normal.dot(normal[i]) / norms;
+    return (oriented ? cos : std::abs(cos)) < min_cos;
+  };
   Correspondences c;
-  c.u.resize(p.size());
-  c.w.assign(p.size(), 0.0);
-  c.triangle.resize(p.size());
-  double sum_d2 = 0;
-  for (std::size_t i = 0; i < p.size(); ++i) {
+  const std::size_t n = p.size();
+  c.u.resize(n);
+  c.w.assign(n, 0.0);
+  c.normal.assign(n, Vector3d::Zero());
+  c.tangent.assign(n, Vector3d::Zero());
+  c.distance.resize(n);
+  c.triangle.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
     const Closest& q = closest[i];
     c.triangle[i] = q.triangle;
+    c.distance[i] = q.distance;
     c.u[i] = (q.point - m.centre) / m.scale;
     if (!(q.distance <= o.max_distance_mm)) {
       ++c.far;
       continue;
     }
-    const auto& t = target.triangles[q.triangle];
-    const Vector3d face = (target.vertices[t[1]] - target.vertices[t[0]])
-                              .cross(target.vertices[t[2]] - target.vertices[t[0]]);
-    const double norms = face.norm() * normal[i].norm();
-    if (norms > 0) {
-      const double cos = face.dot(normal[i]) / norms;
-      if ((oriented ? cos : std::abs(cos)) < min_cos) {
-        ++c.turned;
-        continue;
-      }
+    c.normal[i] = target_normals.at(q);
+    if (turned(c.normal[i], i)) {
+      ++c.turned;
+      continue;
     }
     if (o.reject_target_boundary && q.on_boundary) {
       ++c.on_boundary;
       continue;
     }
     c.w[i] = 1;
-    ++c.kept;
-    sum_d2 += q.distance * q.distance;
   }
+  if (o.rim_distance_mm > 0 && !rim.segments.empty())
+    for (std::size_t k = 0; k < m.rim.size(); ++k) {
+      const int i = m.rim[k];
+      const RimPoint r = closest_on_rim(rim, p[i]);
+      if (!(r.distance <= o.rim_distance_mm)) continue;
+      // the two rims run alike there, seen along the moving normal (a cut across the moving
+      // surface does not; a staircase's rim steps up and down)
+      const auto [a, b] = m.rim_neighbours[k];
+      const Eigen::Matrix3d flat = Eigen::Matrix3d::Identity() - normal[i] * normal[i].transpose();
+      const Vector3d along = flat * (p[b >= 0 ? b : i] - p[a]), target_along = flat * r.tangent;
+      if (!(std::abs(along.dot(target_along)) >= kRimAlignment * along.norm() * target_along.norm())) continue;
+      // and the vertex lies beside the target's rim, not beyond its end (where a partial
+      // target's rim meets its cut, the pair would drag the moving rim along itself)
+      const Vector3d offset = r.point - p[i];
+      if (std::abs(offset.dot(r.tangent)) > 0.5 * offset.norm()) continue;
+      const Vector3d rim_normal = target_normals.at(rim_closest(r));
+      if (turned(rim_normal, i)) continue;
+      c.u[i] = (r.point - m.centre) / m.scale;
+      c.w[i] = o.rim_weight;
+      c.normal[i] = rim_normal;
+      c.tangent[i] = r.tangent;
+      c.distance[i] = r.distance;
+      c.triangle[i] = r.triangle;
+      ++c.rims;
+    }
+  double sum_d2 = 0;
+  for (std::size_t i = 0; i < n; ++i)
+    if (c.w[i] > 0) {
+      ++c.kept;
+      sum_d2 += c.distance[i] * c.distance[i];
+    }
   if (c.kept > 0) c.rms_mm = std::sqrt(sum_d2 / c.kept);
   return c;
+}
+
+// One step of the affine stage: the single affine transform (4 × 3, normalised coordinates) that
+// minimises Σ w_i |P_i (Xᵀ v_i − u_i)|² over the kept pairs, the worst `trim` of the surface
+// pairs by distance left out; P_i = n nᵀ for a surface pair (point-to-plane), I − t tᵀ for a
+// rim pair (point-to-line). A tiny pull toward `current` keeps undetermined motions still.
+Eigen::Matrix<double, 4, 3> affine_step(const Moving& m, const Correspondences& c, double trim,
+                                        const Eigen::Matrix<double, 4, 3>& current) {
+  std::vector<double> surface;
+  for (std::size_t i = 0; i < c.w.size(); ++i)
+    if (c.w[i] > 0 && c.tangent[i].isZero(0)) surface.push_back(c.distance[i]);
+  std::sort(surface.begin(), surface.end());
+  const double keep_below = surface.empty() ? std::numeric_limits<double>::infinity()
+                                            : surface[std::size_t((1 - trim) * double(surface.size() - 1))];
+  // unknowns x[3 r + k] = X(r, k): the block of pair i is (v vᵀ) ⊗ P_i, its right side v ⊗ P_i u_i
+  Eigen::Matrix<double, 12, 12> N = Eigen::Matrix<double, 12, 12>::Zero();
+  Eigen::Matrix<double, 12, 1> r = Eigen::Matrix<double, 12, 1>::Zero();
+  for (std::size_t i = 0; i < c.w.size(); ++i) {
+    const bool on_rim = !c.tangent[i].isZero(0);
+    if (!(c.w[i] > 0) || (!on_rim && c.distance[i] > keep_below)) continue;
+    const Eigen::Matrix3d P = c.w[i] * (on_rim ? Eigen::Matrix3d(Eigen::Matrix3d::Identity() - c.tangent[i] * c.tangent[i].transpose())
+                                               : Eigen::Matrix3d(c.normal[i] * c.normal[i].transpose()));
+    const Vector4d& v = m.v[i];
+    const Vector3d Pu = P * c.u[i];
+    for (int a = 0; a < 4; ++a) {
+      for (int b = 0; b < 4; ++b) N.block<3, 3>(3 * a, 3 * b) += v[a] * v[b] * P;
+      r.segment<3>(3 * a) += v[a] * Pu;
+    }
+  }
+  Eigen::Matrix<double, 12, 1> x;
+  for (int a = 0; a < 4; ++a) x.segment<3>(3 * a) = current.row(a).transpose();
+  const double epsilon = 1e-9 * std::max(N.trace(), 1e-300);
+  x = (N + epsilon * Eigen::Matrix<double, 12, 12>::Identity()).ldlt().solve(r + epsilon * x);
+  Eigen::Matrix<double, 4, 3> X;
+  for (int a = 0; a < 4; ++a) X.row(a) = x.segment<3>(3 * a).transpose();
+  return X;
 }
 
 // "none of the N correspondences survive: F farther than ..., ..."
@@ -316,7 +479,36 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
   io::Surface shape;  // the reduced moving surface at its current positions
   shape.triangles = m.triangles;
   shape.vertices = deformed(m, X);
-  Correspondences c = correspond(m, shape, target, target_distance, options, {});
+  const TargetRim rim = target_rim(target);
+  const TargetNormals target_normals(target, target_distance.signed_available());
+  Correspondences c = correspond(m, shape, target_distance, target_normals, rim, options, {});
+  const auto moved_by = [&](std::vector<Vector3d> next) {   // max |change|, and the new shape
+    double moved = 0;
+    for (std::size_t i = 0; i < next.size(); ++i) moved = std::max(moved, (next[i] - shape.vertices[i]).norm());
+    shape.vertices = std::move(next);
+    return moved;
+  };
+
+  // The affine stage: every vertex one transform, point-to-plane with rim pairs point-to-line.
+  // Only with the target's rim along nearly all of the moving rim: toward a missing side,
+  // stretch and slide are unobserved and the stage drifts.
+  result.rim_vertices = int(m.rim.size());
+  result.rim_pairs_at_start = c.rims;
+  const bool whole_rim = !m.rim.empty() && c.rims >= options.affine_min_rim_share * double(m.rim.size());
+  for (int step = 0; step < (whole_rim ? options.affine_steps : 0); ++step) {
+    if (c.kept == 0) return fail(none_survive(c, options));
+    const Eigen::Matrix<double, 4, 3> A = affine_step(m, c, options.affine_trim, X.topRows<4>());
+    // A step that would fold, flatten or blow up the surface (its linear part inverted, or
+    // stretching any direction outside [1/1.5, 1.5]) ends the stage where it is.
+    const Eigen::Matrix3d linear = A.topRows<3>();
+    const Eigen::Vector3d stretch = Eigen::JacobiSVD<Eigen::Matrix3d>(linear).singularValues();
+    if (!(linear.determinant() > 0) || !(stretch.minCoeff() > 1 / 1.5) || !(stretch.maxCoeff() < 1.5)) break;
+    for (std::size_t i = 0; i < m.v.size(); ++i) X.middleRows<4>(4 * i) = A;
+    ++result.affine_steps;
+    const double moved = moved_by(deformed(m, X));
+    c = correspond(m, shape, target_distance, target_normals, rim, options, c.triangle);
+    if (moved < options.tolerance) break;
+  }
 
   for (const double alpha : options.stiffness) {
     for (int step = 0; step < options.max_steps_per_stiffness; ++step) {
@@ -330,11 +522,8 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
       }
       ++result.steps;
       result.rejected = int(c.w.size()) - c.kept;
-      std::vector<Vector3d> next = deformed(m, X);
-      double moved = 0;
-      for (std::size_t i = 0; i < next.size(); ++i) moved = std::max(moved, (next[i] - shape.vertices[i]).norm());
-      shape.vertices = std::move(next);
-      c = correspond(m, shape, target, target_distance, options, c.triangle);
+      const double moved = moved_by(deformed(m, X));
+      c = correspond(m, shape, target_distance, target_normals, rim, options, c.triangle);
       if (moved < options.tolerance) break;
     }
     result.rms_history.push_back(c.rms_mm);

@@ -45,6 +45,11 @@ struct NonrigidOptions {
   double max_distance_mm = 30;                 // > 0
   double max_normal_angle_deg = 60;            // (0, 180]
   bool reject_target_boundary = true;
+  double rim_distance_mm = 0;
+  double rim_weight = 10;
+  int affine_steps = 0;
+  double affine_trim = 0.3;
+  double affine_min_rim_share = 0.8;
   NonrigidSolver solver = NonrigidSolver::ConjugateGradient;
   double solver_tolerance = 1e-4;              // CG: relative residual |AX − B| / |B|, per column, (0, 1)
   int max_solver_iterations = 2000;            // CG: per column and step; more is a failure
@@ -58,7 +63,10 @@ struct NonrigidResult {
   std::string message;
   // The matched moving surface, same order; a vertex of no triangle stays where it is.
   std::vector<Eigen::Vector3d> vertices;
-  int steps = 0;                               // linear solves
+  int steps = 0;                               // linear solves of the schedule
+  int affine_steps = 0;                        // steps of the affine stage
+  int rim_vertices = 0;                        // moving vertices on a boundary edge
+  int rim_pairs_at_start = 0;                  // of those, paired with the target's rim after the rigid stage
   int solver_iterations = 0;                   // conjugate-gradient iterations, all solves and columns
   // After each stiffness level: the RMS distance (mm) from the deformed vertices to their closest
   // target points, over the vertices whose correspondence passes the three rejection tests at

@@ -85,42 +85,6 @@ std::string degeneracy(const Shape& shape, const std::string& which) {
   return "";
 }
 
-// The target's normal at a closest point: its vertex normals interpolated over the closest
-// triangle (smooth: on a noisy target the face normals tilt, and a point-to-plane step along a
-// tilted face normal pushes sideways), or the face normal when the target is not consistently
-// oriented (its vertex normals would partly cancel) or the interpolation vanishes.
-class TargetNormals {
- public:
-  TargetNormals(const io::Surface& s, bool smooth) : surface_(s), smooth_(smooth) {
-    face_.resize(s.triangles.size());
-    for (int t = 0; t < int(s.triangles.size()); ++t) {
-      const V3 n = (corner(s, t, 1) - corner(s, t, 0)).cross(corner(s, t, 2) - corner(s, t, 0));
-      const double length = n.norm();
-      face_[t] = length > 0 ? V3(n / length) : V3::Zero();
-    }
-    if (smooth_) vertex_ = vertex_normals(s);
-  }
-
-  // Unit, or zero where undefined (a zero-area triangle).
-  V3 at(const Closest& c) const {
-    const V3& face = face_[c.triangle];
-    if (!smooth_ || face.squaredNorm() == 0) return face;
-    const auto& f = surface_.triangles[c.triangle];
-    const V3 a = surface_.vertices[f[0]], b = surface_.vertices[f[1]], d = surface_.vertices[f[2]];
-    // Barycentrics of the closest point (it lies in the triangle): sub-areas along the face normal.
-    const double wa = (b - c.point).cross(d - c.point).dot(face), wb = (d - c.point).cross(a - c.point).dot(face),
-                 wd = (a - c.point).cross(b - c.point).dot(face);
-    const V3 n = std::max(wa, 0.0) * vertex_[f[0]] + std::max(wb, 0.0) * vertex_[f[1]] + std::max(wd, 0.0) * vertex_[f[2]];
-    const double length = n.norm();
-    return length > 0 ? V3(n / length) : face;
-  }
-
- private:
-  const io::Surface& surface_;
-  bool smooth_;
-  std::vector<V3> face_, vertex_;
-};
-
 void check_input(const io::Surface& moving, const io::Surface& target, const SurfaceDistance& distance,
                  const RigidOptions& o) {
   const auto fail = [](const std::string& what) { throw std::invalid_argument("align_rigid: " + what); };
@@ -505,6 +469,30 @@ RigidResult align_rigid(const io::Surface& moving, const io::Surface& target,
   }
   result.ok = true;
   return finish();
+}
+
+
+TargetNormals::TargetNormals(const io::Surface& s, bool smooth) : surface_(s), smooth_(smooth) {
+  face_.resize(s.triangles.size());
+  for (int t = 0; t < int(s.triangles.size()); ++t) {
+    const V3 n = (corner(s, t, 1) - corner(s, t, 0)).cross(corner(s, t, 2) - corner(s, t, 0));
+    const double length = n.norm();
+    face_[t] = length > 0 ? V3(n / length) : V3::Zero();
+  }
+  if (smooth_) vertex_ = vertex_normals(s);
+}
+
+V3 TargetNormals::at(const Closest& c) const {
+  const V3& face = face_[c.triangle];
+  if (!smooth_ || face.squaredNorm() == 0) return face;
+  const auto& f = surface_.triangles[c.triangle];
+  const V3 a = surface_.vertices[f[0]], b = surface_.vertices[f[1]], d = surface_.vertices[f[2]];
+  // Barycentrics of the closest point (it lies in the triangle): sub-areas along the face normal.
+  const double wa = (b - c.point).cross(d - c.point).dot(face), wb = (d - c.point).cross(a - c.point).dot(face),
+               wd = (a - c.point).cross(b - c.point).dot(face);
+  const V3 n = std::max(wa, 0.0) * vertex_[f[0]] + std::max(wb, 0.0) * vertex_[f[1]] + std::max(wd, 0.0) * vertex_[f[2]];
+  const double length = n.norm();
+  return length > 0 ? V3(n / length) : face;
 }
 
 }  // namespace phrenic::registration

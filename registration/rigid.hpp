@@ -75,6 +75,22 @@ RigidResult align_rigid(const io::Surface& moving, const io::Surface& target,
 // three or more triangles): then normals can be compared with their sign.
 bool consistently_oriented(const io::Surface& surface);
 
+// The target's normal at a closest point: its vertex normals interpolated over the closest
+// triangle (smooth: on a noisy target the face normals tilt, and a point-to-plane step along a
+// tilted face normal pushes sideways), or the face normal when the target is not consistently
+// oriented (`smooth` false: its vertex normals would partly cancel) or the interpolation vanishes.
+class TargetNormals {
+ public:
+  TargetNormals(const io::Surface& surface, bool smooth);   // keeps a reference to `surface`
+  // Unit, or zero where undefined (a zero-area triangle).
+  Eigen::Vector3d at(const Closest& closest) const;
+
+ private:
+  const io::Surface& surface_;
+  bool smooth_;
+  std::vector<Eigen::Vector3d> face_, vertex_;
+};
+
 // Area-weighted unit vertex normals of a surface (zero for a vertex of no triangle of positive area).
 std::vector<Eigen::Vector3d> vertex_normals(const io::Surface& surface);
 

@@ -455,6 +455,58 @@ TEST(Nonrigid, APieceWithoutCorrespondencesStaysPut) {
   }
 }
 
+// A flat patch stretched, sheared and shifted in its own plane: every vertex already lies on the
+// target, so closest points see nothing (the default options leave it where it is); pairing the
+// rims and the affine stage recover the motion.
+TEST(Nonrigid, RimPairsAndTheAffineStageRecoverAnInPlaneMotion) {
+  Eigen::Matrix2d A;
+  A << 1.05, 0.03, -0.02, 0.97;
+  const Vector2d shift(4, -3);
+  const auto flat = [](const Vector2d& q) { return Vector3d(q.x(), q.y(), 0); };
+  const auto moved = [&](const Vector2d& q) { return flat(A * q + shift); };
+  std::vector<Vector2d> params;
+  const io::Surface moving = grid(15, flat, false, &params), target = grid(41, moved, true);
+  const SurfaceDistance target_distance(target);
+  const auto error = [&](const NonrigidResult& r) {
+    double sum = 0;
+    for (std::size_t i = 0; i < params.size(); ++i) sum += (r.vertices[i] - moved(params[i])).norm();
+    return sum / double(params.size());
+  };
+  const NonrigidResult plain = match_nonrigid(moving, target, target_distance, NonrigidOptions{});
+  NonrigidOptions o;
+  o.rim_distance_mm = 20;
+  o.affine_steps = 20;
+  const NonrigidResult paired = match_nonrigid(moving, target, target_distance, o);
+  ASSERT_TRUE(plain.ok) << plain.message;
+  ASSERT_TRUE(paired.ok) << paired.message;
+  EXPECT_EQ(plain.affine_steps, 0);
+  EXPECT_GT(error(plain), 3.0);
+  EXPECT_GT(paired.affine_steps, 0);
+  EXPECT_GE(paired.rim_pairs_at_start, 0.8 * paired.rim_vertices);   // not the corners: their two edges turn 90°
+  EXPECT_LT(error(paired), 0.3) << "without rims " << error(plain);
+}
+
+// With half of the target gone, the target's rim runs along less than 80 % of the moving rim:
+// no affine stage (stretch toward the missing side is unobserved), and the rim pairs that remain
+// do not fold the part beyond the cut.
+TEST(Nonrigid, TheAffineStageNeedsMostOfTheRim) {
+  const auto flat = [](const Vector2d& q) { return Vector3d(q.x(), q.y(), 0); };
+  std::vector<Vector2d> params;
+  const io::Surface moving = grid(15, flat, false), full = grid(41, flat, true, &params);
+  const io::Surface half = without(full, params, [](const Vector2d& q) { return q.x() > 0; });
+  const SurfaceDistance target_distance(half);
+  NonrigidOptions o;
+  o.rim_distance_mm = 20;
+  o.affine_steps = 20;
+  const NonrigidResult r = match_nonrigid(moving, half, target_distance, o);
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(r.affine_steps, 0);
+  EXPECT_LT(r.rim_pairs_at_start, 0.8 * r.rim_vertices);
+  double largest = 0;
+  for (std::size_t i = 0; i < moving.vertices.size(); ++i) largest = std::max(largest, (r.vertices[i] - moving.vertices[i]).norm());
+  EXPECT_LT(largest, 1.0);
+}
+
 TEST(Nonrigid, BadOptionsAndInputsFailWithAMessage) {
   const Shapes& s = shapes();
   const auto fails = [&](const NonrigidOptions& o, const std::string& what, const io::Surface* moving = nullptr) {
@@ -485,6 +537,11 @@ TEST(Nonrigid, BadOptionsAndInputsFailWithAMessage) {
   fails(with([](NonrigidOptions& o) { o.solver_tolerance = 0; }), "solver_tolerance");
   fails(with([](NonrigidOptions& o) { o.max_solver_iterations = 0; }), "max_solver_iterations");
   fails(with([](NonrigidOptions& o) { o.threads = -1; }), "threads");
+  fails(with([](NonrigidOptions& o) { o.rim_distance_mm = -1; }), "rim_distance_mm");
+  fails(with([](NonrigidOptions& o) { o.rim_weight = 0; }), "rim_weight");
+  fails(with([](NonrigidOptions& o) { o.affine_steps = -1; }), "affine_steps");
+  fails(with([](NonrigidOptions& o) { o.affine_trim = 0.95; }), "affine_trim");
+  fails(with([](NonrigidOptions& o) { o.affine_min_rim_share = 1.5; }), "affine_min_rim_share");
 
   io::Surface no_edges;
   no_edges.vertices = {{0, 0, 0}, {1, 0, 0}};
