@@ -263,7 +263,7 @@ int run_register(const RegisterArgs& a) {
               << inputs.target.surface.vertices.size() << " vertices, " << inputs.target.surface.triangles.size() << " triangles\n"
               << "register: " << (a.similarity ? "similarity" : "rigid") << " (" << rigid.initialisation << "): "
               << rigid.iterations << " iterations, rms " << rigid.rms_mm << " mm, scale " << rigid.transform.scale << "\n"
-              << "register: non-rigid: " << r.nonrigid.affine_steps << " affine steps (" << r.nonrigid.rim_pairs_at_start << " of "
+              << "register: non-rigid: " << r.nonrigid.global_steps << " " << r.nonrigid.global_model << " steps (" << r.nonrigid.rim_pairs_at_start << " of "
               << r.nonrigid.rim_vertices << " rim vertices paired), " << r.nonrigid.steps << " steps, rms "
               << (r.nonrigid.rms_history.empty() ? 0.0 : r.nonrigid.rms_history.back()) << " mm\n"
               << "register: residual (area-weighted, mm) registered->target mean " << to.mean << " rms " << to.rms << " p95 " << to.p95

@@ -116,8 +116,8 @@ struct RegisterOptions {
     // closest points cannot see; a stiffness schedule starting at 2 (not 5) slides less
     // (docs/registration.md: vertex error 3.8 → 1.5 mm at 20 mm on the ground truth).
     nonrigid.rim_distance_mm = 20;
-    nonrigid.affine_steps = 20;
-    nonrigid.stiffness = {2, 1, 0.5, 0.2};
+    nonrigid.global_steps = 20;
+    nonrigid.stiffness = {2, 1, 0.5, 0.2, 0.1};
   }
 };
 

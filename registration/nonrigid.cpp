@@ -51,10 +51,12 @@ std::string check_options(const NonrigidOptions& o) {
   if (!(o.rim_distance_mm >= 0) || !std::isfinite(o.rim_distance_mm))
     return bad("rim_distance_mm", o.rim_distance_mm, "a finite value >= 0 mm (0: no rim pairs)");
   if (!(o.rim_weight > 0) || !std::isfinite(o.rim_weight)) return bad("rim_weight", o.rim_weight, "a finite value > 0");
-  if (o.affine_steps < 0) return bad("affine_steps", o.affine_steps, ">= 0");
-  if (!(o.affine_trim >= 0 && o.affine_trim <= 0.9)) return bad("affine_trim", o.affine_trim, "in [0, 0.9]");
+  if (o.global_steps < 0) return bad("global_steps", o.global_steps, ">= 0");
+  if (!(o.global_trim >= 0 && o.global_trim <= 0.9)) return bad("global_trim", o.global_trim, "in [0, 0.9]");
   if (!(o.affine_min_rim_share >= 0 && o.affine_min_rim_share <= 1))
     return bad("affine_min_rim_share", o.affine_min_rim_share, "in [0, 1]");
+  if (!(o.rigid_min_rim_share >= 0 && o.rigid_min_rim_share <= o.affine_min_rim_share))
+    return bad("rigid_min_rim_share", o.rigid_min_rim_share, "in [0, affine_min_rim_share]");
   return "";
 }
 
@@ -404,26 +406,40 @@ Correspondences correspond(const Moving& m, const io::Surface& deformed, const S
   return c;
 }
 
-// One step of the affine stage: the single affine transform (4 × 3, normalised coordinates) that
-// minimises Σ w_i |P_i (Xᵀ v_i − u_i)|² over the kept pairs, the worst `trim` of the surface
-// pairs by distance left out; P_i = n nᵀ for a surface pair (point-to-plane), I − t tᵀ for a
-// rim pair (point-to-line). A tiny pull toward `current` keeps undetermined motions still.
-Eigen::Matrix<double, 4, 3> affine_step(const Moving& m, const Correspondences& c, double trim,
-                                        const Eigen::Matrix<double, 4, 3>& current) {
+// The global stage's metric of pair i, w_i P_i: point-to-plane (n nᵀ) for a surface pair,
+// point-to-line (I − t tᵀ) for a rim pair.
+Eigen::Matrix3d pair_metric(const Correspondences& c, std::size_t i) {
+  const Eigen::Matrix3d P = c.tangent[i].isZero(0) ? Eigen::Matrix3d(c.normal[i] * c.normal[i].transpose())
+                                                   : Eigen::Matrix3d(Eigen::Matrix3d::Identity() - c.tangent[i] * c.tangent[i].transpose());
+  return c.w[i] * P;
+}
+
+// Which pairs one global step uses: the kept ones, less the worst `trim` of the surface pairs by
+// distance (the rim pairs all stay).
+std::vector<bool> global_pairs(const Correspondences& c, double trim) {
   std::vector<double> surface;
   for (std::size_t i = 0; i < c.w.size(); ++i)
     if (c.w[i] > 0 && c.tangent[i].isZero(0)) surface.push_back(c.distance[i]);
   std::sort(surface.begin(), surface.end());
   const double keep_below = surface.empty() ? std::numeric_limits<double>::infinity()
                                             : surface[std::size_t((1 - trim) * double(surface.size() - 1))];
+  std::vector<bool> used(c.w.size());
+  for (std::size_t i = 0; i < c.w.size(); ++i)
+    used[i] = c.w[i] > 0 && (!c.tangent[i].isZero(0) || c.distance[i] <= keep_below);
+  return used;
+}
+
+// One affine step of the global stage: the single affine transform X (4 × 3, normalised
+// coordinates) minimising Σ |√(w_i P_i) (Xᵀ v_i − u_i)|² over the used pairs. A tiny pull toward
+// `current` keeps undetermined motions still.
+Eigen::Matrix<double, 4, 3> affine_step(const Moving& m, const Correspondences& c, const std::vector<bool>& used,
+                                        const Eigen::Matrix<double, 4, 3>& current) {
   // unknowns x[3 r + k] = X(r, k): the block of pair i is (v vᵀ) ⊗ P_i, its right side v ⊗ P_i u_i
   Eigen::Matrix<double, 12, 12> N = Eigen::Matrix<double, 12, 12>::Zero();
   Eigen::Matrix<double, 12, 1> r = Eigen::Matrix<double, 12, 1>::Zero();
   for (std::size_t i = 0; i < c.w.size(); ++i) {
-    const bool on_rim = !c.tangent[i].isZero(0);
-    if (!(c.w[i] > 0) || (!on_rim && c.distance[i] > keep_below)) continue;
-    const Eigen::Matrix3d P = c.w[i] * (on_rim ? Eigen::Matrix3d(Eigen::Matrix3d::Identity() - c.tangent[i] * c.tangent[i].transpose())
-                                               : Eigen::Matrix3d(c.normal[i] * c.normal[i].transpose()));
+    if (!used[i]) continue;
+    const Eigen::Matrix3d P = pair_metric(c, i);
     const Vector4d& v = m.v[i];
     const Vector3d Pu = P * c.u[i];
     for (int a = 0; a < 4; ++a) {
@@ -437,6 +453,44 @@ Eigen::Matrix<double, 4, 3> affine_step(const Moving& m, const Correspondences& 
   x = (N + epsilon * Eigen::Matrix<double, 12, 12>::Identity()).ldlt().solve(r + epsilon * x);
   Eigen::Matrix<double, 4, 3> X;
   for (int a = 0; a < 4; ++a) X.row(a) = x.segment<3>(3 * a).transpose();
+  return X;
+}
+
+// One rigid step of the global stage: the rotation ω (about the used points' centroid g) and
+// translation τ minimising Σ |√(w_i P_i) (p_i + ω × (p_i − g) + τ − u_i)|² (linearised), applied
+// as an exact rotation after `current`.
+Eigen::Matrix<double, 4, 3> rigid_step(const Moving& m, const Correspondences& c, const std::vector<bool>& used,
+                                       const Eigen::Matrix<double, 4, 3>& current) {
+  std::vector<Vector3d> p(m.v.size());
+  Vector3d g = Vector3d::Zero();
+  int count = 0;
+  for (std::size_t i = 0; i < m.v.size(); ++i) {
+    p[i] = current.transpose() * m.v[i];
+    if (used[i]) g += p[i], ++count;
+  }
+  if (count == 0) return current;
+  g /= count;
+  Eigen::Matrix<double, 6, 6> N = Eigen::Matrix<double, 6, 6>::Zero();
+  Eigen::Matrix<double, 6, 1> r = Eigen::Matrix<double, 6, 1>::Zero();
+  for (std::size_t i = 0; i < m.v.size(); ++i) {
+    if (!used[i]) continue;
+    const Vector3d q = p[i] - g;
+    Eigen::Matrix<double, 3, 6> J;
+    J << 0, q.z(), -q.y(), 1, 0, 0,   // ω × q = −[q]× ω
+        -q.z(), 0, q.x(), 0, 1, 0,
+        q.y(), -q.x(), 0, 0, 0, 1;
+    const Eigen::Matrix3d P = pair_metric(c, i);
+    N += J.transpose() * P * J;
+    r += J.transpose() * P * (c.u[i] - p[i]);
+  }
+  const double epsilon = 1e-9 * std::max(N.trace(), 1e-300);
+  const Eigen::Matrix<double, 6, 1> delta = (N + epsilon * Eigen::Matrix<double, 6, 6>::Identity()).ldlt().solve(r);
+  const Vector3d omega = delta.head<3>();
+  const Eigen::Matrix3d R = omega.norm() > 0 ? Eigen::AngleAxisd(omega.norm(), omega.normalized()).toRotationMatrix()
+                                             : Eigen::Matrix3d::Identity();
+  // f(v) = currentᵀ v  ↦  R (f(v) − g) + g + τ
+  Eigen::Matrix<double, 4, 3> X = current * R.transpose();
+  X.row(3) += (g - R * g + delta.tail<3>()).transpose();
   return X;
 }
 
@@ -489,22 +543,27 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
     return moved;
   };
 
-  // The affine stage: every vertex one transform, point-to-plane with rim pairs point-to-line.
-  // Only with the target's rim along nearly all of the moving rim: toward a missing side,
-  // stretch and slide are unobserved and the stage drifts.
+  // The global stage: every vertex one transform, point-to-plane with rim pairs point-to-line.
+  // Affine with the target's rim along most of the moving rim; rigid with only part of it (toward
+  // a missing side, stretch is unobserved and an affine drifts); none with little of it.
   result.rim_vertices = int(m.rim.size());
   result.rim_pairs_at_start = c.rims;
-  const bool whole_rim = !m.rim.empty() && c.rims >= options.affine_min_rim_share * double(m.rim.size());
-  for (int step = 0; step < (whole_rim ? options.affine_steps : 0); ++step) {
+  const double rim_share = m.rim.empty() ? 0.0 : c.rims / double(m.rim.size());
+  result.global_model = rim_share >= options.affine_min_rim_share ? "affine"
+                        : rim_share >= options.rigid_min_rim_share ? "rigid" : "none";
+  for (int step = 0; step < (result.global_model == "none" ? 0 : options.global_steps); ++step) {
     if (c.kept == 0) return fail(none_survive(c, options));
-    const Eigen::Matrix<double, 4, 3> A = affine_step(m, c, options.affine_trim, X.topRows<4>());
+    const std::vector<bool> used = global_pairs(c, options.global_trim);
+    const Eigen::Matrix<double, 4, 3> current = X.topRows<4>();
+    const Eigen::Matrix<double, 4, 3> A = result.global_model == "affine" ? affine_step(m, c, used, current)
+                                                                         : rigid_step(m, c, used, current);
     // A step that would fold, flatten or blow up the surface (its linear part inverted, or
     // stretching any direction outside [1/1.5, 1.5]) ends the stage where it is.
     const Eigen::Matrix3d linear = A.topRows<3>();
     const Eigen::Vector3d stretch = Eigen::JacobiSVD<Eigen::Matrix3d>(linear).singularValues();
     if (!(linear.determinant() > 0) || !(stretch.minCoeff() > 1 / 1.5) || !(stretch.maxCoeff() < 1.5)) break;
     for (std::size_t i = 0; i < m.v.size(); ++i) X.middleRows<4>(4 * i) = A;
-    ++result.affine_steps;
+    ++result.global_steps;
     const double moved = moved_by(deformed(m, X));
     c = correspond(m, shape, target_distance, target_normals, rim, options, c.triangle);
     if (moved < options.tolerance) break;

@@ -47,9 +47,10 @@ struct NonrigidOptions {
   bool reject_target_boundary = true;
   double rim_distance_mm = 0;
   double rim_weight = 10;
-  int affine_steps = 0;
-  double affine_trim = 0.3;
+  int global_steps = 0;
+  double global_trim = 0.3;
   double affine_min_rim_share = 0.8;
+  double rigid_min_rim_share = 0.3;
   NonrigidSolver solver = NonrigidSolver::ConjugateGradient;
   double solver_tolerance = 1e-4;              // CG: relative residual |AX − B| / |B|, per column, (0, 1)
   int max_solver_iterations = 2000;            // CG: per column and step; more is a failure
@@ -64,7 +65,8 @@ struct NonrigidResult {
   // The matched moving surface, same order; a vertex of no triangle stays where it is.
   std::vector<Eigen::Vector3d> vertices;
   int steps = 0;                               // linear solves of the schedule
-  int affine_steps = 0;                        // steps of the affine stage
+  int global_steps = 0;                        // steps of the global stage
+  std::string global_model;                    // "affine", "rigid" or "none"
   int rim_vertices = 0;                        // moving vertices on a boundary edge
   int rim_pairs_at_start = 0;                  // of those, paired with the target's rim after the rigid stage
   int solver_iterations = 0;                   // conjugate-gradient iterations, all solves and columns

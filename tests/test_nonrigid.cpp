@@ -475,36 +475,41 @@ TEST(Nonrigid, RimPairsAndTheAffineStageRecoverAnInPlaneMotion) {
   const NonrigidResult plain = match_nonrigid(moving, target, target_distance, NonrigidOptions{});
   NonrigidOptions o;
   o.rim_distance_mm = 20;
-  o.affine_steps = 20;
+  o.global_steps = 20;
   const NonrigidResult paired = match_nonrigid(moving, target, target_distance, o);
   ASSERT_TRUE(plain.ok) << plain.message;
   ASSERT_TRUE(paired.ok) << paired.message;
-  EXPECT_EQ(plain.affine_steps, 0);
+  EXPECT_EQ(plain.global_steps, 0);
+  EXPECT_EQ(paired.global_model, "affine");
   EXPECT_GT(error(plain), 3.0);
-  EXPECT_GT(paired.affine_steps, 0);
+  EXPECT_GT(paired.global_steps, 0);
   EXPECT_GE(paired.rim_pairs_at_start, 0.8 * paired.rim_vertices);   // not the corners: their two edges turn 90°
   EXPECT_LT(error(paired), 0.3) << "without rims " << error(plain);
 }
 
-// With half of the target gone, the target's rim runs along less than 80 % of the moving rim:
-// no affine stage (stretch toward the missing side is unobserved), and the rim pairs that remain
-// do not fold the part beyond the cut.
-TEST(Nonrigid, TheAffineStageNeedsMostOfTheRim) {
+// With half of the target gone, the target's rim runs along less than 80 % of the moving rim: the
+// global stage is rigid, not affine (stretch toward the missing side is unobserved); with a
+// quarter of the rim left, there is none. Either way the rim pairs that remain do not fold the
+// part beyond the cut.
+TEST(Nonrigid, TheGlobalStageIsAffineOnlyWithMostOfTheRim) {
   const auto flat = [](const Vector2d& q) { return Vector3d(q.x(), q.y(), 0); };
   std::vector<Vector2d> params;
   const io::Surface moving = grid(15, flat, false), full = grid(41, flat, true, &params);
-  const io::Surface half = without(full, params, [](const Vector2d& q) { return q.x() > 0; });
-  const SurfaceDistance target_distance(half);
   NonrigidOptions o;
   o.rim_distance_mm = 20;
-  o.affine_steps = 20;
-  const NonrigidResult r = match_nonrigid(moving, half, target_distance, o);
-  ASSERT_TRUE(r.ok) << r.message;
-  EXPECT_EQ(r.affine_steps, 0);
-  EXPECT_LT(r.rim_pairs_at_start, 0.8 * r.rim_vertices);
-  double largest = 0;
-  for (std::size_t i = 0; i < moving.vertices.size(); ++i) largest = std::max(largest, (r.vertices[i] - moving.vertices[i]).norm());
-  EXPECT_LT(largest, 1.0);
+  o.global_steps = 20;
+  o.rigid_min_rim_share = 0.4;   // half of the rim pairs 27 of 56, a quarter about 21
+  for (const double keep : {0.0, -60.0}) {   // keep x < 0: half of the rim; x < −60: a quarter
+    const io::Surface part = without(full, params, [&](const Vector2d& q) { return q.x() > keep; });
+    const SurfaceDistance target_distance(part);
+    const NonrigidResult r = match_nonrigid(moving, part, target_distance, o);
+    ASSERT_TRUE(r.ok) << r.message;
+    EXPECT_LT(r.rim_pairs_at_start, 0.8 * r.rim_vertices);
+    EXPECT_EQ(r.global_model, keep == 0 ? "rigid" : "none") << r.rim_pairs_at_start << " of " << r.rim_vertices;
+    double largest = 0;
+    for (std::size_t i = 0; i < moving.vertices.size(); ++i) largest = std::max(largest, (r.vertices[i] - moving.vertices[i]).norm());
+    EXPECT_LT(largest, 1.0) << keep;
+  }
 }
 
 TEST(Nonrigid, BadOptionsAndInputsFailWithAMessage) {
@@ -539,9 +544,10 @@ TEST(Nonrigid, BadOptionsAndInputsFailWithAMessage) {
   fails(with([](NonrigidOptions& o) { o.threads = -1; }), "threads");
   fails(with([](NonrigidOptions& o) { o.rim_distance_mm = -1; }), "rim_distance_mm");
   fails(with([](NonrigidOptions& o) { o.rim_weight = 0; }), "rim_weight");
-  fails(with([](NonrigidOptions& o) { o.affine_steps = -1; }), "affine_steps");
-  fails(with([](NonrigidOptions& o) { o.affine_trim = 0.95; }), "affine_trim");
+  fails(with([](NonrigidOptions& o) { o.global_steps = -1; }), "global_steps");
+  fails(with([](NonrigidOptions& o) { o.global_trim = 0.95; }), "global_trim");
   fails(with([](NonrigidOptions& o) { o.affine_min_rim_share = 1.5; }), "affine_min_rim_share");
+  fails(with([](NonrigidOptions& o) { o.rigid_min_rim_share = 0.9; }), "rigid_min_rim_share");
 
   io::Surface no_edges;
   no_edges.vertices = {{0, 0, 0}, {1, 0, 0}};

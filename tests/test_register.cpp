@@ -350,11 +350,11 @@ TEST(Carry, RefusesBadInput) {
 // The whole stage on synthetic ground truth
 // ================================================================================================
 
-// The four targets of the ground-truth tests, for a truth: the deformed and moved surface meshed
-// on another grid (7 mm, turned and shifted, a slightly larger footprint); the same with every
-// vertex moved by N(0, 1 mm) on each axis; with 30 % of its area gone (one lateral side, x > cut
-// in the template's frame); and rebuilt from 10 mm thick slices across the superior axis
-// (terraces with risers, on a 2 mm grid).
+// The four targets of the ground-truth tests, for a truth: the template's surface, deformed and
+// moved, meshed again (7 mm rings, another phase and centre: no shared vertex; the same footprint,
+// as the moved template has); the same with every vertex moved by N(0, 1 mm) on each axis; with
+// 30 % of its area gone (one lateral side, x > cut in the template's frame); and rebuilt from
+// 10 mm thick slices across the superior axis (terraces with risers, on 2 mm rings).
 enum class Target { Clean, Noisy, Partial, Slices };
 // The x beyond which 30 % of the area of the target's mesh lies (in the template's frame).
 double cut_x() {
@@ -425,14 +425,14 @@ Recovery recover_from(Target kind, double largest_mm) {
 }
 
 // The issue asks for vertices within 2 mm (mean) and a residual RMS ≤ 0.5 mm under a smooth
-// deformation of up to 20 mm. The residual holds at 20 mm for every target; the vertex error
-// grows with the deformation (docs/registration.md): the clean and the noisy target are within
-// 2 mm up to 8 mm of deformation and 3.7–4.0 mm at 20 mm; the staircase 2.9 and 4.8 mm; the
-// partial target 6.9 and 9.8 mm where it covers the template. The error is mostly the rigid
-// stage's: ICP onto the deformed surface puts the pose where closest points fit best, not where
-// the motion was (a pure motion is recovered to 0.1 mm, partial target included), and a smooth
-// surface sliding along itself is invisible to both ICPs. These tests hold the issue's 2 mm where
-// it is met and the present accuracy elsewhere, so that a regression shows.
+// deformation of up to 20 mm. Measured (docs/registration.md), vertex error at 8 / 20 mm: clean
+// 0.53 / 1.46, noise 0.88 / 1.86, partial 0.96 / 2.57, slices 3.7 / 2.8. The clean and the noisy
+// target meet both numbers; the partial target meets them up to 8 mm (at 20 mm its global stage
+// is rigid: the stretch toward the missing side is not observed); the staircase's residual to the
+// truth is 0.9–1.1 mm (its ±5 mm steps hide the dome's shape within a slice). What is left of the
+// error is the deformation's non-affine slide along the surface (1.2 mm mean on this truth), which
+// closest points cannot see. These tests hold the issue's numbers where they are met and the
+// present accuracy elsewhere, so that a regression shows.
 TEST(RegisterStage, RecoversAKnownMotionAndDeformation) {
   EXPECT_EQ(make_target(Target::Clean, truth_for(dome_mesh(10))).triangles.size(), dome_mesh(7, 140, 100, 0.13, {3.1, 2.3}).triangles.size());
   for (double largest : {8.0, 20.0}) {
@@ -451,7 +451,7 @@ TEST(RegisterStage, RecoversThroughNoise) {
     const Recovery r = recover_from(Target::Noisy, largest);
     EXPECT_TRUE(r.result.ok);
     EXPECT_LT(r.mean_mm, 2.0) << largest;
-    EXPECT_LE(r.truth_rms, largest == 8 ? 0.5 : 0.55) << largest;   // at 20 mm: 0.503, not the issue's 0.5
+    EXPECT_LE(r.truth_rms, 0.5) << largest;
   }
 }
 
@@ -470,7 +470,7 @@ TEST(RegisterStage, RecoversWithThirtyPercentOfTheTargetMissing) {
   for (double largest : {8.0, 20.0}) {
     const Recovery r = recover_from(Target::Partial, largest);
     EXPECT_TRUE(r.result.ok);
-    EXPECT_LT(r.mean_mm, largest == 8 ? 8.0 : 14.0) << largest;   // not the issue's 2 mm (see above)
+    EXPECT_LT(r.mean_mm, largest == 8 ? 2.0 : 3.0) << largest;   // at 20 mm: not the issue's 2 mm (see above)
     EXPECT_LE(r.result.residuals.predicted_to_reference.matched.rms, 0.5) << largest;
     EXPECT_LE(r.result.residuals.reference_to_predicted.matched.rms, 0.5) << largest;
   }
