@@ -322,6 +322,11 @@ Closest rim_closest(const RimPoint& r) {
   return c;
 }
 
+// Which moving rim vertices pair with the target's rim: those within distance_mm, weighing weight.
+struct RimPairing {
+  double distance_mm = 0, weight = 0;
+};
+
 constexpr double kRimAlignment = 0.866;   // cos 30°: rim pairs need rims within 30° of parallel
 
 // Every vertex against the target: its closest point, kept unless too far, turned away or on the
@@ -330,7 +335,7 @@ constexpr double kRimAlignment = 0.866;   // cos 30°: rim pairs need rims withi
 // `deformed` is the moving surface reduced (m.triangles) at its current positions.
 Correspondences correspond(const Moving& m, const io::Surface& deformed, const SurfaceDistance& target_distance,
                            const TargetNormals& target_normals, const TargetRim& rim, const NonrigidOptions& o,
-                           const std::vector<int>& hints) {
+                           const RimPairing& pairing, const std::vector<int>& hints) {
   const std::vector<Vector3d>& p = deformed.vertices;
   const std::vector<Closest> closest = target_distance.closest_all(p, o.threads, hints);
   const std::vector<Vector3d> normal = vertex_normals(deformed);
@@ -371,11 +376,11 @@ Correspondences correspond(const Moving& m, const io::Surface& deformed, const S
     }
     c.w[i] = 1;
   }
-  if (o.rim_distance_mm > 0 && !rim.segments.empty())
+  if (pairing.distance_mm > 0 && pairing.weight > 0 && !rim.segments.empty())
     for (std::size_t k = 0; k < m.rim.size(); ++k) {
       const int i = m.rim[k];
       const RimPoint r = closest_on_rim(rim, p[i]);
-      if (!(r.distance <= o.rim_distance_mm)) continue;
+      if (!(r.distance <= pairing.distance_mm)) continue;
       // the two rims run alike there, seen along the moving normal (a cut across the moving
       // surface does not; a staircase's rim steps up and down)
       const auto [a, b] = m.rim_neighbours[k];
@@ -389,7 +394,7 @@ Correspondences correspond(const Moving& m, const io::Surface& deformed, const S
       const Vector3d rim_normal = target_normals.at(rim_closest(r));
       if (turned(rim_normal, i)) continue;
       c.u[i] = (r.point - m.centre) / m.scale;
-      c.w[i] = o.rim_weight;
+      c.w[i] = pairing.weight;
       c.normal[i] = rim_normal;
       c.tangent[i] = r.tangent;
       c.distance[i] = r.distance;
@@ -535,7 +540,8 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
   shape.vertices = deformed(m, X);
   const TargetRim rim = target_rim(target);
   const TargetNormals target_normals(target, target_distance.signed_available());
-  Correspondences c = correspond(m, shape, target_distance, target_normals, rim, options, {});
+  const RimPairing global{options.rim_distance_mm, options.rim_weight};
+  Correspondences c = correspond(m, shape, target_distance, target_normals, rim, options, global, {});
   const auto moved_by = [&](std::vector<Vector3d> next) {   // max |change|, and the new shape
     double moved = 0;
     for (std::size_t i = 0; i < next.size(); ++i) moved = std::max(moved, (next[i] - shape.vertices[i]).norm());
@@ -565,9 +571,15 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
     for (std::size_t i = 0; i < m.v.size(); ++i) X.middleRows<4>(4 * i) = A;
     ++result.global_steps;
     const double moved = moved_by(deformed(m, X));
-    c = correspond(m, shape, target_distance, target_normals, rim, options, c.triangle);
+    c = correspond(m, shape, target_distance, target_normals, rim, options, global, c.triangle);
     if (moved < options.tolerance) break;
   }
+  // In the schedule, rim pairs only refine: within one mean edge length (farther, a jagged rim
+  // pulled onto a smooth one folds its triangles), weighing schedule_rim_weight.
+  double edge_sum = 0;
+  for (const auto& e : m.edges) edge_sum += (shape.vertices[e[0]] - shape.vertices[e[1]]).norm();
+  const RimPairing refine{std::min(options.rim_distance_mm, edge_sum / double(m.edges.size())), options.schedule_rim_weight};
+  c = correspond(m, shape, target_distance, target_normals, rim, options, refine, c.triangle);
 
   for (const double alpha : options.stiffness) {
     for (int step = 0; step < options.max_steps_per_stiffness; ++step) {
@@ -582,7 +594,7 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
       ++result.steps;
       result.rejected = int(c.w.size()) - c.kept;
       const double moved = moved_by(deformed(m, X));
-      c = correspond(m, shape, target_distance, target_normals, rim, options, c.triangle);
+      c = correspond(m, shape, target_distance, target_normals, rim, options, refine, c.triangle);
       if (moved < options.tolerance) break;
     }
     result.rms_history.push_back(c.rms_mm);

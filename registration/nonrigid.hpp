@@ -47,6 +47,7 @@ struct NonrigidOptions {
   bool reject_target_boundary = true;
   double rim_distance_mm = 0;
   double rim_weight = 10;
+  double schedule_rim_weight = 10;
   int global_steps = 0;
   double global_trim = 0.3;
   double affine_min_rim_share = 0.8;
