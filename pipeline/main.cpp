@@ -229,7 +229,7 @@ int run_compare(const std::string& predicted_path, const std::string& reference_
 struct RegisterArgs {
   std::string template_path, target_path, out_dir, template_axes, target_axes, diaphragm;
   std::vector<std::string> target_repairs;
-  bool similarity = false, quiet = false, no_self_intersections = false;
+  bool similarity = false, quiet = false, no_self_intersections = false, no_rim_pairs = false;
   int threads = 0;
   int match_vertices = pipeline::RegisterOptions{}.match_vertices;
 };
@@ -246,6 +246,7 @@ int run_register(const RegisterArgs& a) {
   options.similarity = a.similarity;
   options.threads = a.threads;
   options.self_intersections = !a.no_self_intersections;
+  if (a.no_rim_pairs) options.nonrigid.rim_distance_mm = 0;
   if (a.match_vertices < 1) throw io::InputError("--match-vertices: expected a count >= 1, got " + std::to_string(a.match_vertices));
   options.match_vertices = a.match_vertices;
   const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -353,6 +354,8 @@ int main(int argc, char** argv) {
   registration->add_option("--target-repair", reg.target_repairs, "repairs of the target, as convert --repair (thoracic-face uses --target-axes)");
   registration->add_flag("--similarity", reg.similarity, "estimate a uniform scale too");
   registration->add_flag("--no-self-intersections", reg.no_self_intersections, "skip the self-intersection check");
+  registration->add_flag("--no-rim-pairs", reg.no_rim_pairs,
+                         "do not pair the template's rim with the target's (for a target whose boundary is a cut, not the diaphragm's edge)");
   registration->add_option("--match-vertices", reg.match_vertices, "a diaphragm with fewer vertices is matched subdivided (default 500)");
   registration->add_option("--threads", reg.threads, "threads (0: every core)");
   registration->add_flag("--quiet", reg.quiet, "no summary on stderr");

@@ -623,6 +623,7 @@ json registration_json(const RegisterInputs& in, const RegisterOptions& opt, con
                    {"steps", r.nonrigid.steps},
                    {"global_steps", r.nonrigid.global_steps},
                    {"global_model", r.nonrigid.global_model},
+                   {"rim_distance_mm", opt.nonrigid.rim_distance_mm},
                    {"rim_vertices", r.nonrigid.rim_vertices},
                    {"rim_pairs_at_start", r.nonrigid.rim_pairs_at_start},
                    {"solver_iterations", r.nonrigid.solver_iterations},

@@ -766,6 +766,19 @@ TEST(RegisterCli, TheTrunkOntoTheMriDiaphragm) {
   ASSERT_FALSE(j.is_null());
   EXPECT_EQ(j["rigid"]["initialisation"], "anatomical axes");
   EXPECT_LT(j["residuals"]["predicted_to_reference"]["matched"]["rms"].get<double>(), 6.0);
+  // 39 of the 64 rim vertices pair with the MRI's rim: a rigid global stage
+  EXPECT_EQ(j["nonrigid"]["global_model"], "rigid");
+  EXPECT_GT(j["nonrigid"]["rim_pairs_at_start"].get<int>(), 0);
+}
+
+// Without rim pairs there is no global stage, and the report says so.
+TEST(RegisterCli, TheTrunkOntoTheMriDiaphragmWithoutRimPairs) {
+  const nlohmann::json j = trunk_onto("mri-no-rim", "--target " + test::camitk("diaphragm.pml") + " --target-axes LSA --no-rim-pairs");
+  ASSERT_FALSE(j.is_null());
+  EXPECT_EQ(j["nonrigid"]["rim_distance_mm"], 0.0);
+  EXPECT_EQ(j["nonrigid"]["rim_pairs_at_start"], 0);
+  EXPECT_EQ(j["nonrigid"]["global_model"], "none");
+  EXPECT_LT(j["residuals"]["predicted_to_reference"]["matched"]["rms"].get<double>(), 6.0);
 }
 
 TEST(RegisterCli, TheTrunkOntoTheBodyParts3DThoracicFace) {
