@@ -51,6 +51,10 @@ std::string check_options(const NonrigidOptions& o) {
   if (!(o.rim_distance_mm >= 0) || !std::isfinite(o.rim_distance_mm))
     return bad("rim_distance_mm", o.rim_distance_mm, "a finite value >= 0 mm (0: no rim pairs)");
   if (!(o.rim_weight > 0) || !std::isfinite(o.rim_weight)) return bad("rim_weight", o.rim_weight, "a finite value > 0");
+  if (!(o.schedule_rim_weight >= 0) || !std::isfinite(o.schedule_rim_weight))
+    return bad("schedule_rim_weight", o.schedule_rim_weight, "a finite value >= 0");
+  if (!(o.partial_stretch_prior >= 0) || !std::isfinite(o.partial_stretch_prior))
+    return bad("partial_stretch_prior", o.partial_stretch_prior, "a finite value >= 0");
   if (o.global_steps < 0) return bad("global_steps", o.global_steps, ">= 0");
   if (!(o.global_trim >= 0 && o.global_trim <= 0.9)) return bad("global_trim", o.global_trim, "in [0, 0.9]");
   if (!(o.affine_min_rim_share >= 0 && o.affine_min_rim_share <= 1))
@@ -386,7 +390,9 @@ Correspondences correspond(const Moving& m, const io::Surface& deformed, const S
       const auto [a, b] = m.rim_neighbours[k];
       const Eigen::Matrix3d flat = Eigen::Matrix3d::Identity() - normal[i] * normal[i].transpose();
       const Vector3d along = flat * (p[b >= 0 ? b : i] - p[a]), target_along = flat * r.tangent;
-      if (!(std::abs(along.dot(target_along)) >= kRimAlignment * along.norm() * target_along.norm())) continue;
+      if (!(target_along.norm() >= 0.5) ||   // a rim running across the surface, as a staircase's risers do
+          !(std::abs(along.dot(target_along)) >= kRimAlignment * along.norm() * target_along.norm()))
+        continue;
       // and the vertex lies beside the target's rim, not beyond its end (where a partial
       // target's rim meets its cut, the pair would drag the moving rim along itself)
       const Vector3d offset = r.point - p[i];
@@ -438,7 +444,8 @@ std::vector<bool> global_pairs(const Correspondences& c, double trim) {
 // coordinates) minimising Σ |√(w_i P_i) (Xᵀ v_i − u_i)|² over the used pairs. A tiny pull toward
 // `current` keeps undetermined motions still.
 Eigen::Matrix<double, 4, 3> affine_step(const Moving& m, const Correspondences& c, const std::vector<bool>& used,
-                                        const Eigen::Matrix<double, 4, 3>& current) {
+                                        const Eigen::Matrix<double, 4, 3>& current, double stretch_prior,
+                                        const Eigen::Matrix3d& toward) {
   // unknowns x[3 r + k] = X(r, k): the block of pair i is (v vᵀ) ⊗ P_i, its right side v ⊗ P_i u_i
   Eigen::Matrix<double, 12, 12> N = Eigen::Matrix<double, 12, 12>::Zero();
   Eigen::Matrix<double, 12, 1> r = Eigen::Matrix<double, 12, 1>::Zero();
@@ -455,7 +462,15 @@ Eigen::Matrix<double, 4, 3> affine_step(const Moving& m, const Correspondences& 
   Eigen::Matrix<double, 12, 1> x;
   for (int a = 0; a < 4; ++a) x.segment<3>(3 * a) = current.row(a).transpose();
   const double epsilon = 1e-9 * std::max(N.trace(), 1e-300);
-  x = (N + epsilon * Eigen::Matrix<double, 12, 12>::Identity()).ldlt().solve(r + epsilon * x);
+  Eigen::Matrix<double, 12, 12> Q = epsilon * Eigen::Matrix<double, 12, 12>::Identity();
+  Eigen::Matrix<double, 12, 1> q = epsilon * x;
+  if (stretch_prior > 0) {   // the linear part pulled toward `toward`
+    const double weight = stretch_prior * N.topLeftCorner<9, 9>().trace() / 9;
+    Q.topLeftCorner<9, 9>().diagonal().array() += weight;
+    for (int a = 0; a < 3; ++a)
+      for (int k = 0; k < 3; ++k) q[3 * a + k] += weight * toward(a, k);
+  }
+  x = (N + Q).ldlt().solve(r + q);
   Eigen::Matrix<double, 4, 3> X;
   for (int a = 0; a < 4; ++a) X.row(a) = x.segment<3>(3 * a).transpose();
   return X;
@@ -550,19 +565,25 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
   };
 
   // The global stage: every vertex one transform, point-to-plane with rim pairs point-to-line.
-  // Affine with the target's rim along most of the moving rim; rigid with only part of it (toward
-  // a missing side, stretch is unobserved and an affine drifts); none with little of it.
+  // Affine with the target's rim along most of the moving rim. With only part of it, rigid until
+  // it settles, then affine with the linear part pulled toward the rigid one (a free affine
+  // drifts: toward a missing side, stretch is unobserved). None with little of it.
+  enum class Phase { Affine, Rigid, Damped, Done };
   result.rim_vertices = int(m.rim.size());
   result.rim_pairs_at_start = c.rims;
   const double rim_share = m.rim.empty() ? 0.0 : c.rims / double(m.rim.size());
-  result.global_model = rim_share >= options.affine_min_rim_share ? "affine"
-                        : rim_share >= options.rigid_min_rim_share ? "rigid" : "none";
-  for (int step = 0; step < (result.global_model == "none" ? 0 : options.global_steps); ++step) {
+  Phase phase = rim_share >= options.affine_min_rim_share  ? Phase::Affine
+                : rim_share >= options.rigid_min_rim_share ? Phase::Rigid
+                                                           : Phase::Done;
+  result.global_model = phase == Phase::Affine ? "affine" : phase == Phase::Rigid ? "rigid" : "none";
+  Eigen::Matrix3d rigid_linear = Eigen::Matrix3d::Identity();
+  for (int step = 0; phase != Phase::Done && step < options.global_steps; ++step) {
     if (c.kept == 0) return fail(none_survive(c, options));
     const std::vector<bool> used = global_pairs(c, options.global_trim);
     const Eigen::Matrix<double, 4, 3> current = X.topRows<4>();
-    const Eigen::Matrix<double, 4, 3> A = result.global_model == "affine" ? affine_step(m, c, used, current)
-                                                                         : rigid_step(m, c, used, current);
+    const Eigen::Matrix<double, 4, 3> A =
+        phase == Phase::Rigid ? rigid_step(m, c, used, current)
+                              : affine_step(m, c, used, current, phase == Phase::Damped ? options.partial_stretch_prior : 0, rigid_linear);
     // A step that would fold, flatten or blow up the surface (its linear part inverted, or
     // stretching any direction outside [1/1.5, 1.5]) ends the stage where it is.
     const Eigen::Matrix3d linear = A.topRows<3>();
@@ -572,7 +593,14 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
     ++result.global_steps;
     const double moved = moved_by(deformed(m, X));
     c = correspond(m, shape, target_distance, target_normals, rim, options, global, c.triangle);
-    if (moved < options.tolerance) break;
+    if (moved >= options.tolerance) continue;
+    if (phase == Phase::Rigid && options.partial_stretch_prior > 0) {
+      phase = Phase::Damped;
+      rigid_linear = X.topRows<3>();
+      result.global_model = "rigid, then damped affine";
+    } else {
+      phase = Phase::Done;
+    }
   }
   // In the schedule, rim pairs only refine: within one mean edge length (farther, a jagged rim
   // pulled onto a smooth one folds its triangles), weighing schedule_rim_weight.

@@ -14,6 +14,30 @@
 // when u_i lies on the target's boundary, so an open or partial target does not drag the rim;
 // dropped vertices follow their neighbours' transforms through the stiffness.
 //
+// Rim pairs (rim_distance_mm > 0): a vertex on the moving surface's boundary takes, instead, its
+// closest point on the target's boundary when that lies within rim_distance_mm, the two rims run
+// within 30° of parallel there (seen along the moving normal; a staircase's risers, running
+// across the surface, do not pair), and the vertex lies beside the target's rim, not beyond its
+// end (a partial target's rim meeting its cut would drag the moving rim along itself). Closest
+// points cannot see a smooth surface slide, stretch or shear along itself; the rim can.
+//
+// Before the schedule, a global stage (global_steps > 0) gives every vertex the same transform,
+// fitted to the surface pairs point-to-plane (n nᵀ; the worst global_trim of them by distance
+// left out, as the deformation's bumps are) and to the rim pairs point-to-line (I − t tᵀ, weight
+// rim_weight), until no vertex moves more than tolerance. Which transform depends on the share
+// of the moving rim paired with the target's rim after the rigid stage:
+//  - at least affine_min_rim_share: affine (it recovers the deformation's stretch and shear);
+//  - at least rigid_min_rim_share: rigid until it settles, then affine with the linear part
+//    pulled toward the rigid one by partial_stretch_prior (relative to the data's weight): a free
+//    affine drifts, as stretch toward a missing side is not observed;
+//  - less: none.
+// A step that would invert the surface or stretch it beyond [1/1.5, 1.5] ends the stage. In the
+// schedule, rim pairs within one mean edge length keep the rims together (schedule_rim_weight);
+// farther ones are left out there, since a jagged rim pulled onto a smooth one folds triangles.
+// On the registration ground truth (tests/test_register.cpp, 20 mm deformation) the rim pairs
+// and the global stage take the vertex error from 3.8 to 1.5 mm; partial_stretch_prior from
+// 0.04 to 0.1 keeps the partial target within 2 mm (1.7–1.9), 0.07 is the middle.
+//
 // For each stiffness α of the schedule, steps repeat until no vertex moves more than tolerance
 // mm in a step, or max_steps_per_stiffness. The defaults take few steps per level on purpose:
 // run to convergence, a stiff level lets the template slide along the target (it fits a stiff
@@ -45,13 +69,14 @@ struct NonrigidOptions {
   double max_distance_mm = 30;                 // > 0
   double max_normal_angle_deg = 60;            // (0, 180]
   bool reject_target_boundary = true;
-  double rim_distance_mm = 0;
-  double rim_weight = 10;
-  double schedule_rim_weight = 10;
-  int global_steps = 0;
-  double global_trim = 0.3;
-  double affine_min_rim_share = 0.8;
-  double rigid_min_rim_share = 0.3;
+  double rim_distance_mm = 0;                  // >= 0; 0: no rim pairs (Amberg's original)
+  double rim_weight = 10;                      // of a rim pair in the global stage, > 0
+  double schedule_rim_weight = 10;             // of a rim pair in the schedule, >= 0
+  int global_steps = 0;                        // most steps of the global stage, >= 0 (0: none)
+  double global_trim = 0.3;                    // share of the surface pairs left out there, [0, 0.9]
+  double affine_min_rim_share = 0.8;           // [0, 1]
+  double rigid_min_rim_share = 0.3;            // [0, affine_min_rim_share]
+  double partial_stretch_prior = 0.07;         // >= 0 (0: rigid only)
   NonrigidSolver solver = NonrigidSolver::ConjugateGradient;
   double solver_tolerance = 1e-4;              // CG: relative residual |AX − B| / |B|, per column, (0, 1)
   int max_solver_iterations = 2000;            // CG: per column and step; more is a failure
@@ -67,7 +92,7 @@ struct NonrigidResult {
   std::vector<Eigen::Vector3d> vertices;
   int steps = 0;                               // linear solves of the schedule
   int global_steps = 0;                        // steps of the global stage
-  std::string global_model;                    // "affine", "rigid" or "none"
+  std::string global_model;                    // "affine", "rigid", "rigid, then damped affine" or "none"
   int rim_vertices = 0;                        // moving vertices on a boundary edge
   int rim_pairs_at_start = 0;                  // of those, paired with the target's rim after the rigid stage
   int solver_iterations = 0;                   // conjugate-gradient iterations, all solves and columns

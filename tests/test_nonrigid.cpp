@@ -488,7 +488,7 @@ TEST(Nonrigid, RimPairsAndTheAffineStageRecoverAnInPlaneMotion) {
 }
 
 // With half of the target gone, the target's rim runs along less than 80 % of the moving rim: the
-// global stage is rigid, not affine (stretch toward the missing side is unobserved); with a
+// global stage is rigid, then a damped affine (stretch toward the missing side is unobserved); with a
 // quarter of the rim left, there is none. Either way the rim pairs that remain do not fold the
 // part beyond the cut.
 TEST(Nonrigid, TheGlobalStageIsAffineOnlyWithMostOfTheRim) {
@@ -505,7 +505,7 @@ TEST(Nonrigid, TheGlobalStageIsAffineOnlyWithMostOfTheRim) {
     const NonrigidResult r = match_nonrigid(moving, part, target_distance, o);
     ASSERT_TRUE(r.ok) << r.message;
     EXPECT_LT(r.rim_pairs_at_start, 0.8 * r.rim_vertices);
-    EXPECT_EQ(r.global_model, keep == 0 ? "rigid" : "none") << r.rim_pairs_at_start << " of " << r.rim_vertices;
+    EXPECT_EQ(r.global_model, keep == 0 ? "rigid, then damped affine" : "none") << r.rim_pairs_at_start << " of " << r.rim_vertices;
     double largest = 0;
     for (std::size_t i = 0; i < moving.vertices.size(); ++i) largest = std::max(largest, (r.vertices[i] - moving.vertices[i]).norm());
     EXPECT_LT(largest, 1.0) << keep;
@@ -548,6 +548,8 @@ TEST(Nonrigid, BadOptionsAndInputsFailWithAMessage) {
   fails(with([](NonrigidOptions& o) { o.global_trim = 0.95; }), "global_trim");
   fails(with([](NonrigidOptions& o) { o.affine_min_rim_share = 1.5; }), "affine_min_rim_share");
   fails(with([](NonrigidOptions& o) { o.rigid_min_rim_share = 0.9; }), "rigid_min_rim_share");
+  fails(with([](NonrigidOptions& o) { o.schedule_rim_weight = -1; }), "schedule_rim_weight");
+  fails(with([](NonrigidOptions& o) { o.partial_stretch_prior = std::nan(""); }), "partial_stretch_prior");
 
   io::Surface no_edges;
   no_edges.vertices = {{0, 0, 0}, {1, 0, 0}};

@@ -426,13 +426,13 @@ Recovery recover_from(Target kind, double largest_mm) {
 
 // The issue asks for vertices within 2 mm (mean) and a residual RMS ≤ 0.5 mm under a smooth
 // deformation of up to 20 mm. Measured (docs/registration.md), vertex error at 8 / 20 mm: clean
-// 0.53 / 1.46, noise 0.88 / 1.86, partial 0.96 / 2.57, slices 3.7 / 2.8. The clean and the noisy
-// target meet both numbers; the partial target meets them up to 8 mm (at 20 mm its global stage
-// is rigid: the stretch toward the missing side is not observed); the staircase's residual to the
-// truth is 0.9–1.1 mm (its ±5 mm steps hide the dome's shape within a slice). What is left of the
-// error is the deformation's non-affine slide along the surface (1.2 mm mean on this truth), which
-// closest points cannot see. These tests hold the issue's numbers where they are met and the
-// present accuracy elsewhere, so that a regression shows.
+// 0.53 / 1.46, noise 0.88 / 1.86, partial 0.57 / 1.78, slices 3.4 / 2.7. The clean, the noisy and
+// the partial target meet both numbers. The staircase does not: its terraces carry no slope, so
+// only its rim and risers tell where along the surface it lies, and its residual to the truth is
+// 0.9–1.1 mm (the ±5 mm steps hide the dome's shape within a slice). What is left of the error
+// is mostly the deformation's non-affine slide along the surface (1.2 mm mean on this truth),
+// which closest points cannot see. These tests hold the issue's numbers where they are met and
+// the present accuracy elsewhere, so that a regression shows.
 TEST(RegisterStage, RecoversAKnownMotionAndDeformation) {
   EXPECT_EQ(make_target(Target::Clean, truth_for(dome_mesh(10))).triangles.size(), dome_mesh(7, 140, 100, 0.13, {3.1, 2.3}).triangles.size());
   for (double largest : {8.0, 20.0}) {
@@ -470,7 +470,7 @@ TEST(RegisterStage, RecoversWithThirtyPercentOfTheTargetMissing) {
   for (double largest : {8.0, 20.0}) {
     const Recovery r = recover_from(Target::Partial, largest);
     EXPECT_TRUE(r.result.ok);
-    EXPECT_LT(r.mean_mm, largest == 8 ? 2.0 : 3.0) << largest;   // at 20 mm: not the issue's 2 mm (see above)
+    EXPECT_LT(r.mean_mm, 2.0) << largest;
     EXPECT_LE(r.result.residuals.predicted_to_reference.matched.rms, 0.5) << largest;
     EXPECT_LE(r.result.residuals.reference_to_predicted.matched.rms, 0.5) << largest;
   }
@@ -481,7 +481,7 @@ TEST(RegisterStage, RecoversFromAStaircaseOfTenMillimetreSlices) {
   for (double largest : {8.0, 20.0}) {
     const Recovery r = recover_from(Target::Slices, largest);
     EXPECT_TRUE(r.result.ok);
-    EXPECT_LT(r.mean_mm, largest == 8 ? 4.0 : 3.5) << largest;    // not the issue's 2 mm (see above)
+    EXPECT_LT(r.mean_mm, largest == 8 ? 4.0 : 3.2) << largest;    // not the issue's 2 mm (see above)
     EXPECT_LE(r.truth_rms, 1.2) << largest;
   }
 }
@@ -766,8 +766,8 @@ TEST(RegisterCli, TheTrunkOntoTheMriDiaphragm) {
   ASSERT_FALSE(j.is_null());
   EXPECT_EQ(j["rigid"]["initialisation"], "anatomical axes");
   EXPECT_LT(j["residuals"]["predicted_to_reference"]["matched"]["rms"].get<double>(), 6.0);
-  // 39 of the 64 rim vertices pair with the MRI's rim: a rigid global stage
-  EXPECT_EQ(j["nonrigid"]["global_model"], "rigid");
+  // 39 of the 64 rim vertices pair with the MRI's rim: a rigid global stage, then a damped affine
+  EXPECT_EQ(j["nonrigid"]["global_model"], "rigid, then damped affine");
   EXPECT_GT(j["nonrigid"]["rim_pairs_at_start"].get<int>(), 0);
 }
 
