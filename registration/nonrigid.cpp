@@ -602,11 +602,11 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
       phase = Phase::Done;
     }
   }
-  // In the schedule, rim pairs only refine: within one mean edge length (farther, a jagged rim
+  // In the schedule, rim pairs only refine: within half the mean edge length (farther, a jagged rim
   // pulled onto a smooth one folds its triangles), weighing schedule_rim_weight.
   double edge_sum = 0;
   for (const auto& e : m.edges) edge_sum += (shape.vertices[e[0]] - shape.vertices[e[1]]).norm();
-  const RimPairing refine{std::min(options.rim_distance_mm, edge_sum / double(m.edges.size())), options.schedule_rim_weight};
+  const RimPairing refine{std::min(options.rim_distance_mm, 0.5 * edge_sum / double(m.edges.size())), options.schedule_rim_weight};
   c = correspond(m, shape, target_distance, target_normals, rim, options, refine, c.triangle);
 
   for (const double alpha : options.stiffness) {

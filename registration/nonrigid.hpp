@@ -32,7 +32,7 @@
 //    affine drifts, as stretch toward a missing side is not observed;
 //  - less: none.
 // A step that would invert the surface or stretch it beyond [1/1.5, 1.5] ends the stage. In the
-// schedule, rim pairs within one mean edge length keep the rims together (schedule_rim_weight);
+// schedule, rim pairs within half the mean edge length keep the rims together (schedule_rim_weight);
 // farther ones are left out there, since a jagged rim pulled onto a smooth one folds triangles.
 // On the registration ground truth (tests/test_register.cpp, 20 mm deformation) the rim pairs
 // and the global stage take the vertex error from 3.8 to 1.5 mm; partial_stretch_prior from
