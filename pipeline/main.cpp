@@ -355,7 +355,7 @@ int main(int argc, char** argv) {
   registration->add_flag("--similarity", reg.similarity, "estimate a uniform scale too");
   registration->add_flag("--no-self-intersections", reg.no_self_intersections, "skip the self-intersection check");
   registration->add_flag("--no-rim-pairs", reg.no_rim_pairs,
-                         "do not pair the template's rim with the target's (for a target whose boundary is a cut, not the diaphragm's edge)");
+                         "do not pair the template's rim with the target's, and so no global affine or rigid stage (for a target whose boundary is a cut, not the diaphragm's edge)");
   registration->add_option("--match-vertices", reg.match_vertices, "a diaphragm with fewer vertices is matched subdivided (default 500)");
   registration->add_option("--threads", reg.threads, "threads (0: every core)");
   registration->add_flag("--quiet", reg.quiet, "no summary on stderr");

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <sstream>
 #include <utility>
 
@@ -105,9 +106,14 @@ std::string reduce(const io::Surface& surface, Moving& m) {
     }
   }
   std::sort(m.edges.begin(), m.edges.end());
-  // an edge listed once belongs to one triangle: a boundary edge
+  // An edge listed once belongs to one triangle: a boundary edge. A rim vertex has two; one
+  // where rim loops touch has more, and no rim direction: it is left out of the rim.
   std::vector<std::array<int, 2>> ends(m.original.size(), {-1, -1});
-  const auto add_end = [&](int at, int other) { ends[at][ends[at][0] < 0 ? 0 : 1] = other; };
+  std::vector<int> boundary_edges(m.original.size(), 0);
+  const auto add_end = [&](int at, int other) {
+    if (boundary_edges[at] < 2) ends[at][boundary_edges[at]] = other;
+    ++boundary_edges[at];
+  };
   for (std::size_t k = 0; k < m.edges.size(); ++k) {
     const bool once = (k == 0 || m.edges[k - 1] != m.edges[k]) && (k + 1 == m.edges.size() || m.edges[k + 1] != m.edges[k]);
     if (!once) continue;
@@ -115,7 +121,7 @@ std::string reduce(const io::Surface& surface, Moving& m) {
     add_end(m.edges[k][1], m.edges[k][0]);
   }
   for (std::size_t i = 0; i < ends.size(); ++i)
-    if (ends[i][0] >= 0) {
+    if (boundary_edges[i] == 1 || boundary_edges[i] == 2) {
       m.rim.push_back(int(i));
       m.rim_neighbours.push_back(ends[i]);
     }
@@ -266,10 +272,13 @@ struct Correspondences {
   double rms_mm = std::numeric_limits<double>::quiet_NaN();  // over the kept ones
 };
 
-// The target's boundary: its edges of one triangle, each with that triangle.
+// The target's boundary: its edges of one triangle, each with that triangle and its two end
+// vertices, and for every vertex the boundary edges that meet there.
 struct TargetRim {
   std::vector<std::array<Vector3d, 2>> segments;
+  std::vector<std::array<int, 2>> ends;             // target vertex ids
   std::vector<int> triangle;
+  std::map<int, std::vector<int>> segments_at;      // target vertex id → segments
 };
 
 TargetRim target_rim(const io::Surface& target) {
@@ -284,16 +293,22 @@ TargetRim target_rim(const io::Surface& target) {
   const auto same = [&](std::size_t i, std::size_t j) { return edges[i][0] == edges[j][0] && edges[i][1] == edges[j][1]; };
   for (std::size_t k = 0; k < edges.size(); ++k)
     if ((k == 0 || !same(k - 1, k)) && (k + 1 == edges.size() || !same(k + 1, k))) {
+      const int segment = int(rim.segments.size());
       rim.segments.push_back({target.vertices[edges[k][0]], target.vertices[edges[k][1]]});
+      rim.ends.push_back({edges[k][0], edges[k][1]});
       rim.triangle.push_back(edges[k][2]);
+      rim.segments_at[edges[k][0]].push_back(segment);
+      rim.segments_at[edges[k][1]].push_back(segment);
     }
   return rim;
 }
 
-// The closest point to p on the rim: (point, unit tangent, triangle), by testing every segment.
+// The closest point to p on the rim, by testing every segment: the point, the segment's unit
+// tangent and triangle, and the target vertex when the point is a segment's end (-1 inside one).
 struct RimPoint {
-  Vector3d point, tangent;
+  Vector3d point = Vector3d::Zero(), tangent = Vector3d::Zero();
   int triangle = -1;
+  int end = -1;
   double distance = std::numeric_limits<double>::infinity();
 };
 
@@ -305,17 +320,35 @@ RimPoint closest_on_rim(const TargetRim& rim, const Vector3d& p) {
     const Vector3d ab = rim.segments[k][1] - a;
     const double length2 = ab.squaredNorm();
     if (!(length2 > 0)) continue;
-    const Vector3d x = a + std::clamp((p - a).dot(ab) / length2, 0.0, 1.0) * ab;
+    const double t = (p - a).dot(ab) / length2;
+    const int end = t <= 0 ? rim.ends[k][0] : t >= 1 ? rim.ends[k][1] : -1;
+    const Vector3d x = t <= 0 ? a : t >= 1 ? Vector3d(rim.segments[k][1]) : Vector3d(a + t * ab);   // an end exactly
     const double d2 = (p - x).squaredNorm();
     if (d2 < best2) {
       best2 = d2;
       best.point = x;
       best.tangent = ab / std::sqrt(length2);
       best.triangle = rim.triangle[k];
+      best.end = end;
     }
   }
   best.distance = std::sqrt(best2);
   return best;
+}
+
+// Whether p lies beside the rim at r (its offset within 60° of perpendicular to the rim), not
+// beyond where the rim turns or ends: at a segment's end, beside every segment meeting there.
+bool beside_rim(const TargetRim& rim, const RimPoint& r, const Vector3d& p) {
+  const Vector3d offset = r.point - p;
+  const auto beside = [&](const Vector3d& tangent) { return std::abs(offset.dot(tangent)) <= 0.5 * offset.norm(); };
+  if (r.end < 0) return beside(r.tangent);
+  const std::vector<int>& meeting = rim.segments_at.at(r.end);
+  if (meeting.size() < 2) return false;   // the open end of a rim that is not a loop
+  for (int k : meeting) {
+    const Vector3d ab = rim.segments[k][1] - rim.segments[k][0];
+    if (ab.squaredNorm() > 0 && !beside(ab.normalized())) return false;
+  }
+  return true;
 }
 
 Closest rim_closest(const RimPoint& r) {
@@ -390,13 +423,12 @@ Correspondences correspond(const Moving& m, const io::Surface& deformed, const S
       const auto [a, b] = m.rim_neighbours[k];
       const Eigen::Matrix3d flat = Eigen::Matrix3d::Identity() - normal[i] * normal[i].transpose();
       const Vector3d along = flat * (p[b >= 0 ? b : i] - p[a]), target_along = flat * r.tangent;
-      if (!(target_along.norm() >= 0.5) ||   // a rim running across the surface, as a staircase's risers do
+      if (!(along.norm() > 0) || !(target_along.norm() >= 0.5) ||   // a rim running across the surface, as a staircase's risers do
           !(std::abs(along.dot(target_along)) >= kRimAlignment * along.norm() * target_along.norm()))
         continue;
-      // and the vertex lies beside the target's rim, not beyond its end (where a partial
+      // and the vertex lies beside the target's rim, not beyond where it turns (where a partial
       // target's rim meets its cut, the pair would drag the moving rim along itself)
-      const Vector3d offset = r.point - p[i];
-      if (std::abs(offset.dot(r.tangent)) > 0.5 * offset.norm()) continue;
+      if (!beside_rim(rim, r, p[i])) continue;
       const Vector3d rim_normal = target_normals.at(rim_closest(r));
       if (turned(rim_normal, i)) continue;
       c.u[i] = (r.point - m.centre) / m.scale;
@@ -559,9 +591,12 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
   Correspondences c = correspond(m, shape, target_distance, target_normals, rim, options, global, {});
   const auto moved_by = [&](std::vector<Vector3d> next) {   // max |change|, and the new shape
     double moved = 0;
-    for (std::size_t i = 0; i < next.size(); ++i) moved = std::max(moved, (next[i] - shape.vertices[i]).norm());
+    for (std::size_t i = 0; i < next.size(); ++i) {
+      const double d = (next[i] - shape.vertices[i]).norm();
+      if (!(d <= moved)) moved = d;   // a NaN counts as moved (infinitely)
+    }
     shape.vertices = std::move(next);
-    return moved;
+    return std::isnan(moved) ? std::numeric_limits<double>::infinity() : moved;
   };
 
   // The global stage: every vertex one transform, point-to-plane with rim pairs point-to-line.
@@ -575,7 +610,7 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
   Phase phase = rim_share >= options.affine_min_rim_share  ? Phase::Affine
                 : rim_share >= options.rigid_min_rim_share ? Phase::Rigid
                                                            : Phase::Done;
-  result.global_model = phase == Phase::Affine ? "affine" : phase == Phase::Rigid ? "rigid" : "none";
+  int accepted[3] = {0, 0, 0};   // steps taken in each of Affine, Rigid, Damped
   Eigen::Matrix3d rigid_linear = Eigen::Matrix3d::Identity();
   for (int step = 0; phase != Phase::Done && step < options.global_steps; ++step) {
     if (c.kept == 0) return fail(none_survive(c, options));
@@ -586,22 +621,26 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
                               : affine_step(m, c, used, current, phase == Phase::Damped ? options.partial_stretch_prior : 0, rigid_linear);
     // A step that would fold, flatten or blow up the surface (its linear part inverted, or
     // stretching any direction outside [1/1.5, 1.5]) ends the stage where it is.
+    if (!A.allFinite()) break;
     const Eigen::Matrix3d linear = A.topRows<3>();
     const Eigen::Vector3d stretch = Eigen::JacobiSVD<Eigen::Matrix3d>(linear).singularValues();
     if (!(linear.determinant() > 0) || !(stretch.minCoeff() > 1 / 1.5) || !(stretch.maxCoeff() < 1.5)) break;
     for (std::size_t i = 0; i < m.v.size(); ++i) X.middleRows<4>(4 * i) = A;
     ++result.global_steps;
+    ++accepted[int(phase)];
     const double moved = moved_by(deformed(m, X));
     c = correspond(m, shape, target_distance, target_normals, rim, options, global, c.triangle);
     if (moved >= options.tolerance) continue;
     if (phase == Phase::Rigid && options.partial_stretch_prior > 0) {
       phase = Phase::Damped;
       rigid_linear = X.topRows<3>();
-      result.global_model = "rigid, then damped affine";
     } else {
       phase = Phase::Done;
     }
   }
+  result.global_model = accepted[0] > 0 ? "affine"
+                        : accepted[2] > 0 ? "rigid, then damped affine"
+                        : accepted[1] > 0 ? "rigid" : "none";
   // In the schedule, rim pairs only refine: within half the mean edge length (farther, a jagged rim
   // pulled onto a smooth one folds its triangles), weighing schedule_rim_weight.
   double edge_sum = 0;

@@ -8,11 +8,13 @@
 // (√α is roughly the radius, in edges, over which one correspondence is felt), so the same
 // schedule is stiffer in mm on a coarser mesh. Vertices of no triangle are left where they are.
 //
-// Weights w_i ∈ {0, 1}: a correspondence is dropped when farther than max_distance_mm, when the
-// deformed vertex normal and the normal of the closest target triangle differ by more than
-// max_normal_angle_deg (compared up to sign when the target has no consistent orientation), or
+// Weights w_i: 1 for a closest point, 0 (dropped) when farther than max_distance_mm, when the
+// deformed vertex normal and the target's normal there (its vertex normals interpolated over the
+// closest triangle when the target is consistently oriented, else the face normal) differ by
+// more than max_normal_angle_deg (compared up to sign when either surface is not oriented), or
 // when u_i lies on the target's boundary, so an open or partial target does not drag the rim;
-// dropped vertices follow their neighbours' transforms through the stiffness.
+// dropped vertices follow their neighbours' transforms through the stiffness. A rim pair (below)
+// weighs schedule_rim_weight.
 //
 // Rim pairs (rim_distance_mm > 0): a vertex on the moving surface's boundary takes, instead, its
 // closest point on the target's boundary when that lies within rim_distance_mm, the two rims run
@@ -65,11 +67,11 @@ struct NonrigidOptions {
   std::vector<double> stiffness = {5, 2, 1, 0.5, 0.2};  // α schedule, each > 0 (normally decreasing)
   double gamma = 1;                            // weight of the translation part in G, > 0
   int max_steps_per_stiffness = 3;             // >= 1
-  double tolerance = 0.3;                      // max |ΔX v| (mm) that ends a stiffness level, >= 0
+  double tolerance = 0.3;                      // max |ΔX v| (mm) that ends a stiffness level or global phase, >= 0
   double max_distance_mm = 30;                 // > 0
   double max_normal_angle_deg = 60;            // (0, 180]
   bool reject_target_boundary = true;
-  double rim_distance_mm = 0;                  // >= 0; 0: no rim pairs (Amberg's original)
+  double rim_distance_mm = 0;                  // >= 0; 0: no rim pairs, and so no global stage
   double rim_weight = 10;                      // of a rim pair in the global stage, > 0
   double schedule_rim_weight = 10;             // of a rim pair in the schedule, >= 0
   int global_steps = 0;                        // most steps of the global stage, >= 0 (0: none)
@@ -92,13 +94,13 @@ struct NonrigidResult {
   std::vector<Eigen::Vector3d> vertices;
   int steps = 0;                               // linear solves of the schedule
   int global_steps = 0;                        // steps of the global stage
-  std::string global_model;                    // "affine", "rigid", "rigid, then damped affine" or "none"
+  std::string global_model;                    // what ran: "affine", "rigid", "rigid, then damped affine" or "none"
   int rim_vertices = 0;                        // moving vertices on a boundary edge
   int rim_pairs_at_start = 0;                  // of those, paired with the target's rim after the rigid stage
   int solver_iterations = 0;                   // conjugate-gradient iterations, all solves and columns
-  // After each stiffness level: the RMS distance (mm) from the deformed vertices to their closest
-  // target points, over the vertices whose correspondence passes the three rejection tests at
-  // that moment (the set the next step would use).
+  // After each stiffness level: the RMS distance (mm) from the deformed vertices to their
+  // correspondences (closest points, or rim points for rim pairs), over those kept at that
+  // moment (the set the next step would use).
   std::vector<double> rms_history;
   int rejected = 0;                            // correspondences dropped at the last step
   double seconds = 0;                          // wall time of the whole call

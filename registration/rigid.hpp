@@ -82,7 +82,8 @@ bool consistently_oriented(const io::Surface& surface);
 class TargetNormals {
  public:
   TargetNormals(const io::Surface& surface, bool smooth);   // keeps a reference to `surface`
-  // Unit, or zero where undefined (a zero-area triangle).
+  // Unit, or zero where undefined (a zero-area triangle). closest.triangle must be one of the
+  // surface's triangles.
   Eigen::Vector3d at(const Closest& closest) const;
 
  private:
