@@ -20,9 +20,9 @@ namespace phrenic::registration {
 namespace {
 
 using Eigen::Vector3d;
-using Transforms = Eigen::Matrix<double, Eigen::Dynamic, 3>;  // 4m × 3: X_i in rows 4i..4i+3
 using Eigen::Vector4d;
 using Sparse = Eigen::SparseMatrix<double>;
+using Transforms = Eigen::Matrix<double, Eigen::Dynamic, 3>;  // 4m × 3: X_i in rows 4i..4i+3
 
 // Why the options cannot be used, or "" when they can.
 std::string check_options(const NonrigidOptions& o) {
@@ -258,7 +258,7 @@ std::vector<Vector3d> deformed(const Moving& m, const Transforms& X) {
   return p;
 }
 
-// The closest points of the deformed vertices, which are kept, and what the affine stage weighs
+// The closest points of the deformed vertices, which are kept, and what the global stage weighs
 // them with: the target's normal (a point-to-plane term) or, for a rim pair, the rim's tangent
 // (a point-to-line term).
 struct Correspondences {
@@ -351,6 +351,7 @@ bool beside_rim(const TargetRim& rim, const RimPoint& r, const Vector3d& p) {
   return true;
 }
 
+// A rim point as the distance query's answer (for the target's normal there).
 Closest rim_closest(const RimPoint& r) {
   Closest c;
   c.point = r.point;
@@ -367,8 +368,9 @@ struct RimPairing {
 constexpr double kRimAlignment = 0.866;   // cos 30°: rim pairs need rims within 30° of parallel
 
 // Every vertex against the target: its closest point, kept unless too far, turned away or on the
-// target's boundary; then, with rim_distance_mm > 0, each moving boundary vertex within that
-// distance of the target's boundary takes its closest point there instead (weight rim_weight).
+// target's boundary; then each moving boundary vertex within pairing.distance_mm of the target's
+// boundary (and passing the tests in nonrigid.hpp) takes its closest point there instead, with
+// weight pairing.weight.
 // `deformed` is the moving surface reduced (m.triangles) at its current positions.
 Correspondences correspond(const Moving& m, const io::Surface& deformed, const SurfaceDistance& target_distance,
                            const TargetNormals& target_normals, const TargetRim& rim, const NonrigidOptions& o,
