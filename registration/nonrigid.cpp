@@ -268,6 +268,8 @@ struct Correspondences {
   std::vector<Vector3d> tangent;        // the target rim's unit tangent at u (rim pairs), else zero
   std::vector<double> distance;         // mm, to u
   std::vector<int> triangle;            // closest target triangle (the next query's hints)
+  std::vector<Vector3d> moving_normal;  // the deformed moving surface's vertex normals
+  bool signed_normals = false;          // both surfaces oriented: normals compared with sign
   int kept = 0, far = 0, turned = 0, on_boundary = 0, rims = 0;
   double rms_mm = std::numeric_limits<double>::quiet_NaN();  // over the kept ones
 };
@@ -367,28 +369,28 @@ struct RimPairing {
 
 constexpr double kRimAlignment = 0.866;   // cos 30°: rim pairs need rims within 30° of parallel
 
-// Every vertex against the target: its closest point, kept unless too far, turned away or on the
-// target's boundary; then each moving boundary vertex within pairing.distance_mm of the target's
-// boundary (and passing the tests in nonrigid.hpp) takes its closest point there instead, with
-// weight pairing.weight.
-// `deformed` is the moving surface reduced (m.triangles) at its current positions.
-Correspondences correspond(const Moving& m, const io::Surface& deformed, const SurfaceDistance& target_distance,
-                           const TargetNormals& target_normals, const TargetRim& rim, const NonrigidOptions& o,
-                           const RimPairing& pairing, const std::vector<int>& hints) {
+// Whether the target's normal at a pair and the moving vertex normal differ by more than
+// max_normal_angle_deg (up to sign when either surface is not oriented).
+bool turned(const Correspondences& c, const Vector3d& target_normal, std::size_t i, double min_cos) {
+  const Vector3d& normal = c.moving_normal[i];
+  const double norms = target_normal.norm() * normal.norm();
+  if (!(norms > 0)) return false;
+  const double cos = target_normal.dot(normal) / norms;
+  return (c.signed_normals ? cos : std::abs(cos)) < min_cos;
+}
+
+// Every vertex against the target (the one distance query of a step): its closest point, kept
+// unless too far, turned away or on the target's boundary. `deformed` is the moving surface
+// reduced (m.triangles) at its current positions. Rim pairs are added by with_rim_pairs.
+Correspondences closest_pairs(const Moving& m, const io::Surface& deformed, const SurfaceDistance& target_distance,
+                              const TargetNormals& target_normals, const NonrigidOptions& o, const std::vector<int>& hints) {
   const std::vector<Vector3d>& p = deformed.vertices;
   const std::vector<Closest> closest = target_distance.closest_all(p, o.threads, hints);
-  const std::vector<Vector3d> normal = vertex_normals(deformed);
   const double min_cos = std::cos(o.max_normal_angle_deg * M_PI / 180);
-  // Normals of an unoriented surface (either one) can only be compared up to sign.
-  const bool oriented = target_distance.signed_available() && m.oriented;
-  const auto turned = [&](const Vector3d& target_normal, std::size_t i) {
-    const double norms = target_normal.norm() * normal[i].norm();
-    if (!(norms > 0)) return false;
-    const double cos = target_normal.dot(normal[i]) / norms;
-    return (oriented ? cos : std::abs(cos)) < min_cos;
-  };
   Correspondences c;
   const std::size_t n = p.size();
+  c.moving_normal = vertex_normals(deformed);
+  c.signed_normals = target_distance.signed_available() && m.oriented;
   c.u.resize(n);
   c.w.assign(n, 0.0);
   c.normal.assign(n, Vector3d::Zero());
@@ -405,7 +407,7 @@ Correspondences correspond(const Moving& m, const io::Surface& deformed, const S
       continue;
     }
     c.normal[i] = target_normals.at(q);
-    if (turned(c.normal[i], i)) {
+    if (turned(c, c.normal[i], i, min_cos)) {
       ++c.turned;
       continue;
     }
@@ -415,6 +417,15 @@ Correspondences correspond(const Moving& m, const io::Surface& deformed, const S
     }
     c.w[i] = 1;
   }
+  return c;
+}
+
+// The closest pairs `c` (at the positions `p`) with each moving boundary vertex within
+// pairing.distance_mm of the target's boundary, and passing the tests in nonrigid.hpp, taking
+// its closest point there instead, with weight pairing.weight; then the kept count and RMS.
+Correspondences with_rim_pairs(Correspondences c, const Moving& m, const std::vector<Vector3d>& p, const TargetRim& rim,
+                               const TargetNormals& target_normals, const NonrigidOptions& o, const RimPairing& pairing) {
+  const double min_cos = std::cos(o.max_normal_angle_deg * M_PI / 180);
   if (pairing.distance_mm > 0 && pairing.weight > 0 && !rim.segments.empty())
     for (std::size_t k = 0; k < m.rim.size(); ++k) {
       const int i = m.rim[k];
@@ -423,7 +434,8 @@ Correspondences correspond(const Moving& m, const io::Surface& deformed, const S
       // the two rims run alike there, seen along the moving normal (a cut across the moving
       // surface does not; a staircase's rim steps up and down)
       const auto [a, b] = m.rim_neighbours[k];
-      const Eigen::Matrix3d flat = Eigen::Matrix3d::Identity() - normal[i] * normal[i].transpose();
+      const Vector3d& normal = c.moving_normal[i];
+      const Eigen::Matrix3d flat = Eigen::Matrix3d::Identity() - normal * normal.transpose();
       const Vector3d along = flat * (p[b >= 0 ? b : i] - p[a]), target_along = flat * r.tangent;
       if (!(along.norm() > 0) || !(target_along.norm() >= 0.5) ||   // a rim running across the surface, as a staircase's risers do
           !(std::abs(along.dot(target_along)) >= kRimAlignment * along.norm() * target_along.norm()))
@@ -432,7 +444,7 @@ Correspondences correspond(const Moving& m, const io::Surface& deformed, const S
       // target's rim meets its cut, the pair would drag the moving rim along itself)
       if (!beside_rim(rim, r, p[i])) continue;
       const Vector3d rim_normal = target_normals.at(rim_closest(r));
-      if (turned(rim_normal, i)) continue;
+      if (turned(c, rim_normal, i, min_cos)) continue;
       c.u[i] = (r.point - m.centre) / m.scale;
       c.w[i] = pairing.weight;
       c.normal[i] = rim_normal;
@@ -442,7 +454,7 @@ Correspondences correspond(const Moving& m, const io::Surface& deformed, const S
       ++c.rims;
     }
   double sum_d2 = 0;
-  for (std::size_t i = 0; i < n; ++i)
+  for (std::size_t i = 0; i < c.w.size(); ++i)
     if (c.w[i] > 0) {
       ++c.kept;
       sum_d2 += c.distance[i] * c.distance[i];
@@ -590,7 +602,12 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
   const TargetRim rim = target_rim(target);
   const TargetNormals target_normals(target, target_distance.signed_available());
   const RimPairing global{options.rim_distance_mm, options.rim_weight};
-  Correspondences c = correspond(m, shape, target_distance, target_normals, rim, options, global, {});
+  // One distance query per step; the rim pairs of either pairing are added to its answer.
+  Correspondences surface = closest_pairs(m, shape, target_distance, target_normals, options, {});
+  const auto paired = [&](const RimPairing& pairing) {
+    return with_rim_pairs(surface, m, shape.vertices, rim, target_normals, options, pairing);
+  };
+  Correspondences c = paired(global);
   const auto moved_by = [&](std::vector<Vector3d> next) {   // max |change|, and the new shape
     double moved = 0;
     for (std::size_t i = 0; i < next.size(); ++i) {
@@ -631,7 +648,8 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
     ++result.global_steps;
     ++accepted[int(phase)];
     const double moved = moved_by(deformed(m, X));
-    c = correspond(m, shape, target_distance, target_normals, rim, options, global, c.triangle);
+    surface = closest_pairs(m, shape, target_distance, target_normals, options, c.triangle);
+    c = paired(global);
     if (moved >= options.tolerance) continue;
     if (phase == Phase::Rigid && options.partial_stretch_prior > 0) {
       phase = Phase::Damped;
@@ -648,7 +666,7 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
   double edge_sum = 0;
   for (const auto& e : m.edges) edge_sum += (shape.vertices[e[0]] - shape.vertices[e[1]]).norm();
   const RimPairing refine{std::min(options.rim_distance_mm, 0.5 * edge_sum / double(m.edges.size())), options.schedule_rim_weight};
-  c = correspond(m, shape, target_distance, target_normals, rim, options, refine, c.triangle);
+  c = paired(refine);
 
   for (const double alpha : options.stiffness) {
     for (int step = 0; step < options.max_steps_per_stiffness; ++step) {
@@ -663,7 +681,8 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
       ++result.steps;
       result.rejected = int(c.w.size()) - c.kept;
       const double moved = moved_by(deformed(m, X));
-      c = correspond(m, shape, target_distance, target_normals, rim, options, refine, c.triangle);
+      surface = closest_pairs(m, shape, target_distance, target_normals, options, c.triangle);
+      c = paired(refine);
       if (moved < options.tolerance) break;
     }
     result.rms_history.push_back(c.rms_mm);
