@@ -64,7 +64,7 @@ double dome_height(double x, double y) {
 // A height-field mesh of the domes over the ellipse (x/a)² + (y/b)² ≤ 1 whose rim lies on the
 // ellipse: K = ceil(max(a, b) / spacing) rings around `centre` (inside the ellipse), ring k of 6k
 // vertices at centre (1 − k/K) + (k/K)(a cos θ, b sin θ), θ = 2πj/6k + phase. Two meshes of the
-// same surface with another spacing, phase or centre share no vertex.
+// same surface with other centres share no vertex (with the same centre, only that one).
 io::Surface dome_mesh(double spacing, double a = 140, double b = 100, double phase = 0, Eigen::Vector2d centre = {0, 0}) {
   io::Surface s;
   const int K = int(std::ceil(std::max(a, b) / spacing));
