@@ -448,6 +448,7 @@ RegisterResult register_template(const RegisterInputs& in, const RegisterOptions
   r.match_levels = refine_to(diaphragm, opt.match_vertices);
   r.match_vertices = int(diaphragm.vertices.size());
   const registration::SurfaceDistance target_distance(S.surface);
+  if (opt.detect_slices) r.slices = registration::detect_slices(S.surface, opt.slices);
   r.timings.target_query_s = seconds_since(t0);
   t0 = std::chrono::steady_clock::now();
   registration::RigidOptions rigid = opt.rigid;
@@ -468,7 +469,7 @@ RegisterResult register_template(const RegisterInputs& in, const RegisterOptions
   for (auto& v : moved.vertices) v = r.rigid.transform.apply(v);
   registration::NonrigidOptions nonrigid = opt.nonrigid;
   nonrigid.threads = opt.threads;
-  r.nonrigid = registration::match_nonrigid(moved, S.surface, target_distance, nonrigid);
+  r.nonrigid = registration::match_nonrigid(moved, S.surface, target_distance, nonrigid, r.slices);
   if (!r.nonrigid.ok) throw std::runtime_error(S.path + ": " + r.nonrigid.message);
   if (r.nonrigid.vertices.size() != moved.vertices.size())
     throw std::runtime_error("match_nonrigid returned " + std::to_string(r.nonrigid.vertices.size()) + " vertices for " +

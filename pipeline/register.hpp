@@ -97,6 +97,9 @@ struct RegisterOptions {
   bool similarity = false;                     // estimate a uniform scale too
   registration::RigidOptions rigid;            // axes and similarity are filled in from the inputs
   registration::NonrigidOptions nonrigid;
+  // A target rebuilt from thick slices is matched through its contours (registration/slices.hpp).
+  bool detect_slices = true;
+  registration::SliceOptions slices;
   registration::CarryOptions carry;
   // A diaphragm with fewer vertices is matched refined by midpoint subdivision (the same surface,
   // more samples for the ICPs; at most 4 levels). Its own vertices take their refined match.
@@ -141,6 +144,7 @@ struct RegisterResult {
   std::vector<std::string> failures;           // why not ok, one line each
   std::vector<std::string> warnings;
   registration::RigidResult rigid;
+  registration::SliceStack slices;             // the target's, when detected (else found = false)
   registration::NonrigidResult nonrigid;
   std::vector<Eigen::Vector3d> rigid_positions;   // the template moved by the similarity, T's order
   std::vector<Eigen::Vector3d> positions;         // registered, T's order

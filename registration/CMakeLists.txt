@@ -4,6 +4,7 @@ add_library(phrenic_registration
   transform.cpp
   rigid.cpp
   nonrigid.cpp
+  slices.cpp
   carry.cpp
   # CGAL's AABB tree (the benchmark's baseline) lives in this one translation unit.
   cgal_distance.cpp

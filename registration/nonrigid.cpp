@@ -7,6 +7,7 @@
 #include <Eigen/SparseCore>
 #include <algorithm>
 #include <array>
+#include <cassert>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -60,6 +61,8 @@ std::string check_options(const NonrigidOptions& o) {
   if (!(o.global_trim >= 0 && o.global_trim <= 0.9)) return bad("global_trim", o.global_trim, "in [0, 0.9]");
   if (!(o.affine_min_rim_share >= 0 && o.affine_min_rim_share <= 1))
     return bad("affine_min_rim_share", o.affine_min_rim_share, "in [0, 1]");
+  if (!(o.contour_weight > 0) || !std::isfinite(o.contour_weight))
+    return bad("contour_weight", o.contour_weight, "a finite value > 0");
   if (!(o.rigid_min_rim_share >= 0 && o.rigid_min_rim_share <= o.affine_min_rim_share))
     return bad("rigid_min_rim_share", o.rigid_min_rim_share, "in [0, affine_min_rim_share]");
   return "";
@@ -74,6 +77,7 @@ struct Moving {
   std::vector<std::array<int, 3>> triangles; // compact indices
   std::vector<std::array<int, 2>> edges;     // unique, first < second
   std::vector<int> rim;                      // compact indices of the vertices on a boundary edge
+  std::vector<std::array<int, 2>> rim_edges; // the boundary edges
   std::vector<std::array<int, 2>> rim_neighbours;  // per rim vertex: the two ends of its rim edges (-1: none)
   bool oriented = false;                     // consistently oriented (normals comparable with sign)
   Vector3d centre = Vector3d::Zero();
@@ -117,6 +121,7 @@ std::string reduce(const io::Surface& surface, Moving& m) {
   for (std::size_t k = 0; k < m.edges.size(); ++k) {
     const bool once = (k == 0 || m.edges[k - 1] != m.edges[k]) && (k + 1 == m.edges.size() || m.edges[k + 1] != m.edges[k]);
     if (!once) continue;
+    m.rim_edges.push_back(m.edges[k]);
     add_end(m.edges[k][0], m.edges[k][1]);
     add_end(m.edges[k][1], m.edges[k][0]);
   }
@@ -142,12 +147,25 @@ std::string reduce(const io::Surface& surface, Moving& m) {
   return "";
 }
 
+// A contour point of a slice-stack target paired with its closest point on the deformed moving
+// surface: that point's barycentric weights in one moving triangle.
+struct ContourPair {
+  std::array<int, 3> corner;   // compact vertex ids
+  Vector3d bary;
+  Vector3d u;                  // the contour point, normalised coordinates
+  Vector3d normal;             // the deformed moving triangle's unit normal
+  Vector3d tangent = Vector3d::Zero();   // a rim crossing's: the moving rim's unit tangent
+  double w = 0;
+  double distance = 0;         // mm
+};
+
 // The normal equations A X = B of one step, A = α (M ⊗ G)ᵀ(M ⊗ G) + Dᵀ W² D, B = Dᵀ W² U.
-// The pattern (a full 4 × 4 block per vertex, a diagonal one per edge) is built once; a step only
+// The pattern (a full 4 × 4 block per vertex, a diagonal one per edge, or a full one when
+// `coupled`: a contour pair ties the three corners of its triangle) is built once; a step only
 // rewrites the values.
 class NormalEquations {
  public:
-  NormalEquations(const Moving& m, double gamma) : v_(m.v) {
+  NormalEquations(const Moving& m, double gamma, bool coupled) : v_(m.v), edges_(m.edges) {
     const int n = int(m.v.size());
     const double g2[4] = {1, 1, 1, gamma * gamma};
     std::vector<Eigen::Triplet<double>> pattern;
@@ -156,10 +174,12 @@ class NormalEquations {
       for (int r = 0; r < 4; ++r)
         for (int c = 0; c < 4; ++c) pattern.emplace_back(4 * i + r, 4 * i + c, 1.0);
     for (const auto& e : m.edges)
-      for (int k = 0; k < 4; ++k) {
-        pattern.emplace_back(4 * e[0] + k, 4 * e[1] + k, 1.0);
-        pattern.emplace_back(4 * e[1] + k, 4 * e[0] + k, 1.0);
-      }
+      for (int r = 0; r < 4; ++r)
+        for (int c = 0; c < 4; ++c)
+          if (coupled || r == c) {
+            pattern.emplace_back(4 * e[0] + r, 4 * e[1] + c, 1.0);
+            pattern.emplace_back(4 * e[1] + r, 4 * e[0] + c, 1.0);
+          }
     A_.resize(4 * n, 4 * n);
     A_.setFromTriplets(pattern.begin(), pattern.end());
     A_.makeCompressed();
@@ -177,10 +197,21 @@ class NormalEquations {
         stiffness_[diagonal_slot_[16 * e[0] + 5 * k]] += g2[k];
         stiffness_[diagonal_slot_[16 * e[1] + 5 * k]] += g2[k];
       }
+    if (coupled) {
+      edge_slot_.resize(32 * m.edges.size());
+      for (std::size_t e = 0; e < m.edges.size(); ++e)
+        for (int r = 0; r < 4; ++r)
+          for (int c = 0; c < 4; ++c) {
+            edge_slot_[32 * e + 4 * r + c] = slot(4 * m.edges[e][0] + r, 4 * m.edges[e][1] + c);
+            edge_slot_[32 * e + 16 + 4 * r + c] = slot(4 * m.edges[e][1] + r, 4 * m.edges[e][0] + c);
+          }
+    }
   }
 
-  // A for stiffness α and weights w; B for the closest points u (normalised coordinates).
-  void set(double alpha, const std::vector<double>& w, const std::vector<Vector3d>& u) {
+  // A for stiffness α and weights w; B for the closest points u (normalised coordinates); and
+  // the contour pairs' terms |Σ_k β_k X_kᵀ v_k − u|² (the equations must be coupled for them).
+  void set(double alpha, const std::vector<double>& w, const std::vector<Vector3d>& u,
+           const std::vector<ContourPair>& contours) {
     double* values = A_.valuePtr();
     for (std::size_t k = 0; k < stiffness_.size(); ++k) values[k] = alpha * stiffness_[k];
     B_.setZero(A_.rows(), 3);
@@ -190,17 +221,38 @@ class NormalEquations {
       for (int k = 0; k < 16; ++k) values[diagonal_slot_[16 * i + k]] += vv(k / 4, k % 4);
       B_.middleRows<4>(4 * i) = w[i] * v_[i] * u[i].transpose();
     }
+    for (const ContourPair& c : contours)
+      for (int k = 0; k < 3; ++k) {
+        const int a = c.corner[k];
+        B_.middleRows<4>(4 * a) += c.w * c.bary[k] * v_[a] * c.u.transpose();
+        for (int l = 0; l < 3; ++l) {
+          const int b = c.corner[l];
+          const Eigen::Matrix4d vv = c.w * c.bary[k] * c.bary[l] * v_[a] * v_[b].transpose();
+          const int* slots = a == b ? &diagonal_slot_[16 * a] : block_slots(a, b);
+          for (int q = 0; q < 16; ++q) values[slots[q]] += vv(q / 4, q % 4);
+        }
+      }
   }
 
   const Sparse& A() const { return A_; }
   const Transforms& B() const { return B_; }
 
  private:
+  // The 16 slots of block (a, b) for an edge a–b (row-major).
+  const int* block_slots(int a, int b) const {
+    const std::array<int, 2> key = {std::min(a, b), std::max(a, b)};
+    const auto e = std::size_t(std::lower_bound(edges_.begin(), edges_.end(), key) - edges_.begin());
+    assert(e < edges_.size() && edges_[e] == key && !edge_slot_.empty());
+    return &edge_slot_[32 * e + (a < b ? 0 : 16)];
+  }
+
   const std::vector<Vector4d>& v_;
+  const std::vector<std::array<int, 2>>& edges_;   // sorted, unique
   Sparse A_;
   Transforms B_;
   std::vector<double> stiffness_;        // (Mᵀ M) ⊗ G², per stored entry of A
   std::vector<int> diagonal_slot_;       // 16 per vertex: where its 4 × 4 block lies in A's values
+  std::vector<int> edge_slot_;           // coupled: 32 per edge, its blocks (low, high) and (high, low)
 };
 
 // Solves the normal equations; warm-started conjugate gradients or an LDLT refactorisation.
@@ -270,6 +322,9 @@ struct Correspondences {
   std::vector<int> triangle;            // closest target triangle (the next query's hints)
   std::vector<Vector3d> moving_normal;  // the deformed moving surface's vertex normals
   bool signed_normals = false;          // both surfaces oriented: normals compared with sign
+  // A slice-stack target: its direction. Its rim's height along it is only known to a slice,
+  // so rim pairs leave that part of the position free.
+  Vector3d across = Vector3d::Zero();
   int kept = 0, far = 0, turned = 0, on_boundary = 0, rims = 0;
   double rms_mm = std::numeric_limits<double>::quiet_NaN();  // over the kept ones
 };
@@ -284,6 +339,7 @@ struct TargetRim {
 };
 
 TargetRim target_rim(const io::Surface& target) {
+  const std::vector<Vector3d>& x = target.vertices;
   std::vector<std::array<int, 3>> edges;   // (low, high, triangle)
   for (std::size_t t = 0; t < target.triangles.size(); ++t)
     for (int k = 0; k < 3; ++k) {
@@ -296,7 +352,7 @@ TargetRim target_rim(const io::Surface& target) {
   for (std::size_t k = 0; k < edges.size(); ++k)
     if ((k == 0 || !same(k - 1, k)) && (k + 1 == edges.size() || !same(k + 1, k))) {
       const int segment = int(rim.segments.size());
-      rim.segments.push_back({target.vertices[edges[k][0]], target.vertices[edges[k][1]]});
+      rim.segments.push_back({x[edges[k][0]], x[edges[k][1]]});
       rim.ends.push_back({edges[k][0], edges[k][1]});
       rim.triangle.push_back(edges[k][2]);
       rim.segments_at[edges[k][0]].push_back(segment);
@@ -430,7 +486,9 @@ Correspondences with_rim_pairs(Correspondences c, const Moving& m, const std::ve
     for (std::size_t k = 0; k < m.rim.size(); ++k) {
       const int i = m.rim[k];
       const RimPoint r = closest_on_rim(rim, p[i]);
-      if (!(r.distance <= pairing.distance_mm)) continue;
+      // across a slice stack, the distance the pair would pull (its height along the stack left free)
+      const Vector3d offset = r.point - p[i];
+      if (!((offset - c.across * c.across.dot(offset)).norm() <= pairing.distance_mm)) continue;
       // the two rims run alike there, seen along the moving normal (a cut across the moving
       // surface does not; a staircase's rim steps up and down)
       const auto [a, b] = m.rim_neighbours[k];
@@ -445,11 +503,12 @@ Correspondences with_rim_pairs(Correspondences c, const Moving& m, const std::ve
       if (!beside_rim(rim, r, p[i])) continue;
       const Vector3d rim_normal = target_normals.at(rim_closest(r));
       if (turned(c, rim_normal, i, min_cos)) continue;
-      c.u[i] = (r.point - m.centre) / m.scale;
+      const Vector3d at = r.point + c.across * c.across.dot(p[i] - r.point);
+      c.u[i] = (at - m.centre) / m.scale;
       c.w[i] = pairing.weight;
       c.normal[i] = rim_normal;
       c.tangent[i] = r.tangent;
-      c.distance[i] = r.distance;
+      c.distance[i] = (at - p[i]).norm();
       c.triangle[i] = r.triangle;
       ++c.rims;
     }
@@ -463,43 +522,148 @@ Correspondences with_rim_pairs(Correspondences c, const Moving& m, const std::ve
   return c;
 }
 
-// The global stage's metric of pair i, w_i P_i: point-to-plane (n nᵀ) for a surface pair,
-// point-to-line (I − t tᵀ) for a rim pair.
-Eigen::Matrix3d pair_metric(const Correspondences& c, std::size_t i) {
-  const Eigen::Matrix3d P = c.tangent[i].isZero(0) ? Eigen::Matrix3d(c.normal[i] * c.normal[i].transpose())
-                                                   : Eigen::Matrix3d(Eigen::Matrix3d::Identity() - c.tangent[i] * c.tangent[i].transpose());
-  return c.w[i] * P;
+// The contour points of a slice stack against the deformed moving surface `shape` (m.triangles):
+// each takes its closest point there, kept unless farther than max_distance_mm, on the moving
+// surface's boundary (a contour beyond the moving rim would drag it) or facing away from the
+// riser it lies on (compared across the stack: a riser's normal is the organ's, flattened).
+// Weights: weight_per_mm times the contour length each point stands for.
+std::vector<ContourPair> contour_pairs(const Moving& m, const io::Surface& shape, const SliceStack& stack,
+                                       const NonrigidOptions& o, double weight_per_mm, bool signed_normals) {
+  std::vector<Vector3d> points;
+  points.reserve(stack.contour.size());
+  for (const ContourPoint& c : stack.contour) points.push_back(c.point);
+  const SurfaceDistance moving_distance(shape);
+  const std::vector<Closest> closest = moving_distance.closest_all(points, o.threads);
+  const double min_cos = std::cos(o.max_normal_angle_deg * M_PI / 180);
+  const Vector3d& d = stack.direction;
+  const Eigen::Matrix3d flat = Eigen::Matrix3d::Identity() - d * d.transpose();
+  std::vector<ContourPair> pairs;
+  for (std::size_t j = 0; j < closest.size(); ++j) {
+    const Closest& q = closest[j];
+    if (!(q.distance <= o.max_distance_mm) || q.on_boundary) continue;
+    ContourPair pair;
+    pair.corner = m.triangles[q.triangle];
+    const Vector3d &a = shape.vertices[pair.corner[0]], &b = shape.vertices[pair.corner[1]], &c = shape.vertices[pair.corner[2]];
+    const Vector3d n = (b - a).cross(c - a);
+    if (!(n.squaredNorm() > 0)) continue;
+    pair.normal = n.normalized();
+    // facing: the moving normal and the riser's, both flattened across the stack; a nearly flat
+    // piece of the moving surface (its normal along the stack) is not tested
+    const Vector3d moving_flat = flat * pair.normal, riser_flat = flat * stack.contour[j].normal;
+    if (moving_flat.norm() > 0.2 && riser_flat.norm() > 0) {
+      const double cos = moving_flat.dot(riser_flat) / (moving_flat.norm() * riser_flat.norm());
+      if ((signed_normals ? cos : std::abs(cos)) < min_cos) continue;
+    }
+    // barycentric weights of the closest point in the triangle
+    const Vector3d e1 = b - a, e2 = c - a, x = q.point - a;
+    const double d11 = e1.dot(e1), d12 = e1.dot(e2), d22 = e2.dot(e2), x1 = x.dot(e1), x2 = x.dot(e2);
+    const double det = d11 * d22 - d12 * d12;
+    const double beta = (d22 * x1 - d12 * x2) / det, gamma = (d11 * x2 - d12 * x1) / det;
+    pair.bary = Vector3d(1 - beta - gamma, beta, gamma);
+    pair.u = (stack.contour[j].point - m.centre) / m.scale;
+    pair.w = weight_per_mm * stack.contour[j].length_mm;
+    pair.distance = q.distance;
+    pairs.push_back(pair);
+  }
+  return pairs;
 }
 
-// Which pairs one global step uses: the kept ones, less the worst `trim` of the surface pairs by
-// distance (the rim pairs all stay).
-std::vector<bool> global_pairs(const Correspondences& c, double trim) {
-  std::vector<double> surface;
+// The global stage's metric of pair i, w_i P_i: point-to-plane (n nᵀ) for a surface pair,
+// point-to-line (I − t tᵀ) for a rim pair; across a slice stack, a rim pair only holds the
+// direction normal to both the rim and the stack.
+Eigen::Matrix3d pair_metric(const Correspondences& c, std::size_t i) {
+  const Vector3d& t = c.tangent[i];
+  if (t.isZero(0)) return c.w[i] * c.normal[i] * c.normal[i].transpose();
+  if (c.across.isZero(0)) return c.w[i] * (Eigen::Matrix3d::Identity() - t * t.transpose());
+  const Vector3d e = t.cross(c.across);
+  return e.norm() > 0 ? Eigen::Matrix3d(c.w[i] * e.normalized() * e.normalized().transpose()) : Eigen::Matrix3d::Zero();
+}
+
+// One pair as the global stage weighs it: the moving point (normalised, homogeneous), its
+// target u and the metric w P of its residual.
+struct GlobalPair {
+  Vector4d v;
+  Vector3d u;
+  Eigen::Matrix3d P;
+};
+
+// The distance below which the best (1 − trim) of `distances` lie (all of them when empty).
+double trimmed_below(std::vector<double> distances, double trim) {
+  if (distances.empty()) return std::numeric_limits<double>::infinity();
+  const std::size_t k = std::size_t((1 - trim) * double(distances.size() - 1));
+  std::nth_element(distances.begin(), distances.begin() + k, distances.end());
+  return distances[k];
+}
+
+// The pairs of one global step: the kept vertex pairs, less the worst `trim` of the surface pairs
+// by distance (the rim pairs all stay), and the contour pairs less their worst `trim`
+// (point-to-plane along the moving normal: the moving surface passes through the contour).
+std::vector<GlobalPair> global_pairs(const Moving& m, const Correspondences& c, const std::vector<ContourPair>& contours,
+                                     const std::vector<ContourPair>& crossings, double crossing_weight, double trim) {
+  std::vector<double> surface, contour;
   for (std::size_t i = 0; i < c.w.size(); ++i)
     if (c.w[i] > 0 && c.tangent[i].isZero(0)) surface.push_back(c.distance[i]);
-  std::sort(surface.begin(), surface.end());
-  const double keep_below = surface.empty() ? std::numeric_limits<double>::infinity()
-                                            : surface[std::size_t((1 - trim) * double(surface.size() - 1))];
-  std::vector<bool> used(c.w.size());
+  for (const ContourPair& p : contours) contour.push_back(p.distance);
+  const double surface_below = trimmed_below(surface, trim), contour_below = trimmed_below(contour, trim);
+  std::vector<GlobalPair> pairs;
   for (std::size_t i = 0; i < c.w.size(); ++i)
-    used[i] = c.w[i] > 0 && (!c.tangent[i].isZero(0) || c.distance[i] <= keep_below);
-  return used;
+    if (c.w[i] > 0 && (!c.tangent[i].isZero(0) || c.distance[i] <= surface_below)) pairs.push_back({m.v[i], c.u[i], pair_metric(c, i)});
+  for (const ContourPair& p : contours)
+    if (p.distance <= contour_below) {
+      const Vector4d v = p.bary[0] * m.v[p.corner[0]] + p.bary[1] * m.v[p.corner[1]] + p.bary[2] * m.v[p.corner[2]];
+      pairs.push_back({v, p.u, p.w * p.normal * p.normal.transpose()});
+    }
+  for (const ContourPair& p : crossings)
+    pairs.push_back({p.bary[0] * m.v[p.corner[0]] + p.bary[1] * m.v[p.corner[1]], p.u,
+                     crossing_weight * p.w * (Eigen::Matrix3d::Identity() - p.tangent * p.tangent.transpose())});
+  return pairs;
+}
+
+// The rim crossings of a slice stack against the deformed moving rim: each takes its closest point
+// there (point-to-line in the global stage), kept when within rim_distance_mm (none when rim
+// pairs are off: the target's boundary is then not taken for the organ's rim).
+std::vector<ContourPair> crossing_pairs(const Moving& m, const std::vector<Vector3d>& p, const SliceStack& stack,
+                                        const NonrigidOptions& o, double weight) {
+  std::vector<ContourPair> pairs;
+  if (!(o.rim_distance_mm > 0)) return pairs;
+  for (const Vector3d& x : stack.rim_crossings) {
+    ContourPair best;
+    double best_d = std::numeric_limits<double>::infinity();
+    for (const auto& e : m.rim_edges) {
+      const Vector3d ab = p[e[1]] - p[e[0]];
+      if (!(ab.squaredNorm() > 0)) continue;
+      const double t = std::clamp((x - p[e[0]]).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+      const double d = (p[e[0]] + t * ab - x).norm();
+      if (d < best_d) {
+        best_d = d;
+        best.corner = {e[0], e[1], e[1]};
+        best.bary = Vector3d(1 - t, t, 0);
+        best.tangent = ab.normalized();
+      }
+    }
+    if (!(best_d <= o.rim_distance_mm)) continue;
+    best.normal = Vector3d::Zero();
+    best.u = (x - m.centre) / m.scale;
+    best.w = weight;
+    best.distance = best_d;
+    pairs.push_back(best);
+  }
+  return pairs;
 }
 
 // One affine step of the global stage: the single affine transform X (4 × 3, normalised
 // coordinates) minimising Σ |√(w_i P_i) (Xᵀ v_i − u_i)|² over the used pairs. A tiny pull toward
 // `current` keeps undetermined motions still.
-Eigen::Matrix<double, 4, 3> affine_step(const Moving& m, const Correspondences& c, const std::vector<bool>& used,
-                                        const Eigen::Matrix<double, 4, 3>& current, double stretch_prior,
+Eigen::Matrix<double, 4, 3> affine_step(const std::vector<GlobalPair>& pairs, const Eigen::Matrix<double, 4, 3>& current,
+                                        double stretch_prior,
                                         const Eigen::Matrix3d& toward) {
   // unknowns x[3 r + k] = X(r, k): the block of pair i is (v vᵀ) ⊗ P_i, its right side v ⊗ P_i u_i
   Eigen::Matrix<double, 12, 12> N = Eigen::Matrix<double, 12, 12>::Zero();
   Eigen::Matrix<double, 12, 1> r = Eigen::Matrix<double, 12, 1>::Zero();
-  for (std::size_t i = 0; i < c.w.size(); ++i) {
-    if (!used[i]) continue;
-    const Eigen::Matrix3d P = pair_metric(c, i);
-    const Vector4d& v = m.v[i];
-    const Vector3d Pu = P * c.u[i];
+  for (const GlobalPair& pair : pairs) {
+    const Eigen::Matrix3d& P = pair.P;
+    const Vector4d& v = pair.v;
+    const Vector3d Pu = P * pair.u;
     for (int a = 0; a < 4; ++a) {
       for (int b = 0; b < 4; ++b) N.block<3, 3>(3 * a, 3 * b) += v[a] * v[b] * P;
       r.segment<3>(3 * a) += v[a] * Pu;
@@ -525,29 +689,23 @@ Eigen::Matrix<double, 4, 3> affine_step(const Moving& m, const Correspondences& 
 // One rigid step of the global stage: the rotation ω (about the used points' centroid g) and
 // translation τ minimising Σ |√(w_i P_i) (p_i + ω × (p_i − g) + τ − u_i)|² (linearised), applied
 // as an exact rotation after `current`.
-Eigen::Matrix<double, 4, 3> rigid_step(const Moving& m, const Correspondences& c, const std::vector<bool>& used,
-                                       const Eigen::Matrix<double, 4, 3>& current) {
-  std::vector<Vector3d> p(m.v.size());
+Eigen::Matrix<double, 4, 3> rigid_step(const std::vector<GlobalPair>& pairs, const Eigen::Matrix<double, 4, 3>& current) {
+  if (pairs.empty()) return current;
+  std::vector<Vector3d> p(pairs.size());
   Vector3d g = Vector3d::Zero();
-  int count = 0;
-  for (std::size_t i = 0; i < m.v.size(); ++i) {
-    p[i] = current.transpose() * m.v[i];
-    if (used[i]) g += p[i], ++count;
-  }
-  if (count == 0) return current;
-  g /= count;
+  for (std::size_t i = 0; i < pairs.size(); ++i) g += p[i] = current.transpose() * pairs[i].v;
+  g /= double(pairs.size());
   Eigen::Matrix<double, 6, 6> N = Eigen::Matrix<double, 6, 6>::Zero();
   Eigen::Matrix<double, 6, 1> r = Eigen::Matrix<double, 6, 1>::Zero();
-  for (std::size_t i = 0; i < m.v.size(); ++i) {
-    if (!used[i]) continue;
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
     const Vector3d q = p[i] - g;
     Eigen::Matrix<double, 3, 6> J;
     J << 0, q.z(), -q.y(), 1, 0, 0,   // ω × q = −[q]× ω
         -q.z(), 0, q.x(), 0, 1, 0,
         q.y(), -q.x(), 0, 0, 0, 1;
-    const Eigen::Matrix3d P = pair_metric(c, i);
+    const Eigen::Matrix3d& P = pairs[i].P;
     N += J.transpose() * P * J;
-    r += J.transpose() * P * (c.u[i] - p[i]);
+    r += J.transpose() * P * (pairs[i].u - p[i]);
   }
   const double epsilon = 1e-9 * std::max(N.trace(), 1e-300);
   const Eigen::Matrix<double, 6, 1> delta = (N + epsilon * Eigen::Matrix<double, 6, 6>::Identity()).ldlt().solve(r);
@@ -573,7 +731,8 @@ std::string none_survive(const Correspondences& c, const NonrigidOptions& o) {
 }  // namespace
 
 NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& target,
-                              const SurfaceDistance& target_distance, const NonrigidOptions& options) {
+                              const SurfaceDistance& target_distance, const NonrigidOptions& options,
+                              const SliceStack& slices) {
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
   NonrigidResult result;
@@ -591,8 +750,16 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
                 std::to_string(target_distance.triangle_count()));
   Moving m;
   if (const std::string why = reduce(moving, m); !why.empty()) return fail(why);
+  // A slice stack: the contours replace the closest points on its terraces and risers.
+  const bool stacked = slices.found && !slices.contour.empty();
+  double contour_length = 0;
+  for (const ContourPoint& c : slices.contour) contour_length += c.length_mm;
+  if (stacked && !(contour_length > 0)) return fail("the slice stack's contour has no length");
+  // the contours weigh as much, in all, as one closest point per moving vertex
+  const double weight_per_mm = stacked ? options.contour_weight * double(m.v.size()) / contour_length : 0;
+  result.contour_points = stacked ? int(slices.contour.size()) : 0;
 
-  NormalEquations equations(m, options.gamma);
+  NormalEquations equations(m, options.gamma, stacked);
   Solver solver(options);
   Transforms X = Transforms::Zero(4 * m.v.size(), 3);
   for (std::size_t i = 0; i < m.v.size(); ++i) X.middleRows<3>(4 * i).setIdentity();
@@ -602,11 +769,31 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
   const TargetRim rim = target_rim(target);
   const TargetNormals target_normals(target, target_distance.signed_available());
   const RimPairing global{options.rim_distance_mm, options.rim_weight};
-  // One distance query per step; the rim pairs of either pairing are added to its answer.
-  Correspondences surface = closest_pairs(m, shape, target_distance, target_normals, options, {});
-  const auto paired = [&](const RimPairing& pairing) {
-    return with_rim_pairs(surface, m, shape.vertices, rim, target_normals, options, pairing);
+  // One distance query per step; the rim pairs of either pairing are added to its answer. On a
+  // slice stack only the rim pairs are kept of it, and the contour pairs are queried as well.
+  Correspondences surface;
+  std::vector<ContourPair> contours, crossings;
+  // the rim crossings hold the rim's height for the whole rim: in all, they weigh as its pairs do
+  const double crossing_share = slices.rim_crossings.empty() ? 0.0 : double(m.rim.size()) / double(slices.rim_crossings.size());
+  const auto query = [&](const std::vector<int>& hints) {
+    surface = closest_pairs(m, shape, target_distance, target_normals, options, hints);
+    if (!stacked) return;
+    surface.across = slices.direction;
+    std::fill(surface.w.begin(), surface.w.end(), 0.0);
+    contours = contour_pairs(m, shape, slices, options, weight_per_mm, surface.signed_normals);
+    crossings = crossing_pairs(m, shape.vertices, slices, options, crossing_share);
   };
+  const auto paired = [&](const RimPairing& pairing) {
+    Correspondences c = with_rim_pairs(surface, m, shape.vertices, rim, target_normals, options, pairing);
+    if (stacked) {   // the kept count and RMS over the contour pairs too
+      double sum_d2 = std::isnan(c.rms_mm) ? 0.0 : c.rms_mm * c.rms_mm * c.kept;
+      for (const ContourPair& p : contours) sum_d2 += p.distance * p.distance;
+      c.kept += int(contours.size());
+      c.rms_mm = c.kept > 0 ? std::sqrt(sum_d2 / c.kept) : std::numeric_limits<double>::quiet_NaN();
+    }
+    return c;
+  };
+  query({});
   Correspondences c = paired(global);
   const auto moved_by = [&](std::vector<Vector3d> next) {   // max |change|, and the new shape
     double moved = 0;
@@ -633,11 +820,11 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
   Eigen::Matrix3d rigid_linear = Eigen::Matrix3d::Identity();
   for (int step = 0; phase != Phase::Done && step < options.global_steps; ++step) {
     if (c.kept == 0) return fail(none_survive(c, options));
-    const std::vector<bool> used = global_pairs(c, options.global_trim);
+    const std::vector<GlobalPair> pairs = global_pairs(m, c, contours, crossings, options.rim_weight, options.global_trim);
     const Eigen::Matrix<double, 4, 3> current = X.topRows<4>();
     const Eigen::Matrix<double, 4, 3> A =
-        phase == Phase::Rigid ? rigid_step(m, c, used, current)
-                              : affine_step(m, c, used, current, phase == Phase::Damped ? options.partial_stretch_prior : 0, rigid_linear);
+        phase == Phase::Rigid ? rigid_step(pairs, current)
+                              : affine_step(pairs, current, phase == Phase::Damped ? options.partial_stretch_prior : 0, rigid_linear);
     // A step that would fold, flatten or blow up the surface (its linear part inverted, or
     // stretching any direction outside [1/1.5, 1.5]) ends the stage where it is.
     if (!A.allFinite()) break;
@@ -648,7 +835,7 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
     ++result.global_steps;
     ++accepted[int(phase)];
     const double moved = moved_by(deformed(m, X));
-    surface = closest_pairs(m, shape, target_distance, target_normals, options, c.triangle);
+    query(c.triangle);
     c = paired(global);
     if (moved >= options.tolerance) continue;
     if (phase == Phase::Rigid && options.partial_stretch_prior > 0) {
@@ -671,7 +858,12 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
   for (const double alpha : options.stiffness) {
     for (int step = 0; step < options.max_steps_per_stiffness; ++step) {
       if (c.kept == 0) return fail(none_survive(c, options));
-      equations.set(alpha, c.w, c.u);
+      std::vector<ContourPair> terms = contours;
+      for (ContourPair p : crossings) {
+        p.w *= options.schedule_rim_weight;
+        terms.push_back(p);
+      }
+      equations.set(alpha, c.w, c.u, terms);
       if (const std::string why = solver.solve(equations.A(), equations.B(), X, result.solver_iterations);
           !why.empty()) {
         std::ostringstream where;
@@ -679,15 +871,22 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
         return fail(where.str());
       }
       ++result.steps;
-      result.rejected = int(c.w.size()) - c.kept;
+      result.rejected = stacked ? int(slices.contour.size() - contours.size()) : int(c.w.size()) - c.kept;
       const double moved = moved_by(deformed(m, X));
-      surface = closest_pairs(m, shape, target_distance, target_normals, options, c.triangle);
+      query(c.triangle);
       c = paired(refine);
       if (moved < options.tolerance) break;
     }
     result.rms_history.push_back(c.rms_mm);
   }
   if (c.kept == 0) return fail("after the last stiffness, " + none_survive(c, options));
+  result.contour_pairs = int(contours.size());
+  result.rim_crossing_pairs = int(crossings.size());
+  if (stacked && !contours.empty()) {
+    double sum_d2 = 0;
+    for (const ContourPair& p : contours) sum_d2 += p.distance * p.distance;
+    result.contour_rms_mm = std::sqrt(sum_d2 / double(contours.size()));
+  }
   for (std::size_t i = 0; i < m.original.size(); ++i) result.vertices[m.original[i]] = shape.vertices[i];
   result.ok = true;
   result.seconds = std::chrono::duration<double>(Clock::now() - start).count();

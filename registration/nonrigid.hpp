@@ -40,6 +40,17 @@
 // and the global stage take the vertex error from 3.8 to 1.5 mm; partial_stretch_prior from
 // 0.04 to 0.1 keeps the partial target within 2 mm (1.7–1.9), 0.07 is the middle.
 //
+// A target rebuilt from thick slices (slices.found, registration/slices.hpp) is matched through
+// its contours instead: its terraces lie flat whatever the slope beneath (closest points there
+// pull toward the steps), its risers' mid-heights lie on the organ. Every contour point takes its
+// closest point on the deformed moving surface, as barycentric weights β of one moving triangle,
+// and adds c_w |Σ_k β_k X_kᵀ v_k − c|² (point-to-plane along the moving normal in the global
+// stage); contour_weight scales their sum to that many closest points per moving vertex. A
+// contour point is dropped when farther than max_distance_mm, when its closest point lies on the
+// moving boundary, or when the moving normal faces away from the riser's (both flattened across
+// the stack). Of the vertices' closest points only the rim pairs stay, and they leave a vertex's
+// height along the stack free (the rim's height is only known to a slice).
+//
 // For each stiffness α of the schedule, steps repeat until no vertex moves more than tolerance
 // mm in a step, or max_steps_per_stiffness. The defaults take few steps per level on purpose:
 // run to convergence, a stiff level lets the template slide along the target (it fits a stiff
@@ -53,11 +64,13 @@
 // beyond a few thousand vertices). Only the distance queries use threads; the result does not
 // depend on their number.
 #pragma once
+#include <limits>
 #include <string>
 #include <vector>
 
 #include "io/surface.hpp"
 #include "registration/distance.hpp"
+#include "registration/slices.hpp"
 
 namespace phrenic::registration {
 
@@ -79,6 +92,7 @@ struct NonrigidOptions {
   double affine_min_rim_share = 0.8;           // [0, 1]
   double rigid_min_rim_share = 0.3;            // [0, affine_min_rim_share]
   double partial_stretch_prior = 0.07;         // >= 0 (0: rigid only)
+  double contour_weight = 1;                   // a slice stack's contours, in closest points per moving vertex, > 0
   NonrigidSolver solver = NonrigidSolver::ConjugateGradient;
   double solver_tolerance = 1e-4;              // CG: relative residual |AX − B| / |B|, per column, (0, 1)
   int max_solver_iterations = 2000;            // CG: per column and step; more is a failure
@@ -102,12 +116,18 @@ struct NonrigidResult {
   // correspondences (closest points, or rim points for rim pairs), over those kept at that
   // moment (the set the next step would use).
   std::vector<double> rms_history;
-  int rejected = 0;                            // correspondences dropped at the last step
+  int rejected = 0;                            // correspondences dropped at the last step (slice stack: contour points)
+  int contour_points = 0;                      // of a slice stack (0: none)
+  int contour_pairs = 0;                       // of those, kept at the last step
+  double contour_rms_mm = std::numeric_limits<double>::quiet_NaN();   // their distance to the matched surface
+  int rim_crossing_pairs = 0;                  // the slice stack's rim crossings kept at the last step
   double seconds = 0;                          // wall time of the whole call
 };
 
 // `target_distance` must have been built from `target` (the normals come from target's triangles).
+// `slices`: the target's slice stack when detect_slices() found one, else the default (none).
 NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& target,
-                              const SurfaceDistance& target_distance, const NonrigidOptions& options);
+                              const SurfaceDistance& target_distance, const NonrigidOptions& options,
+                              const SliceStack& slices = SliceStack());
 
 }  // namespace phrenic::registration

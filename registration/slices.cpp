@@ -1,0 +1,219 @@
+#include "registration/slices.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+
+namespace phrenic::registration {
+namespace {
+
+using Eigen::Vector3d;
+
+void check(const SliceOptions& o) {
+  std::ostringstream why;
+  if (!(o.flat_angle_deg > 0 && o.flat_angle_deg < 45)) why << "flat_angle_deg = " << o.flat_angle_deg << ", expected in (0, 45)";
+  else if (!(o.min_terrace_share > 0 && o.min_terrace_share <= 1)) why << "min_terrace_share = " << o.min_terrace_share << ", expected in (0, 1]";
+  else if (o.min_levels < 2) why << "min_levels = " << o.min_levels << ", expected >= 2";
+  else if (!(o.spacing_tolerance > 0 && o.spacing_tolerance < 0.5)) why << "spacing_tolerance = " << o.spacing_tolerance << ", expected in (0, 0.5)";
+  else if (!(o.contour_step_mm > 0) || !std::isfinite(o.contour_step_mm)) why << "contour_step_mm = " << o.contour_step_mm << ", expected a finite value > 0";
+  if (!why.str().empty()) throw std::invalid_argument("slice detection: " + why.str());
+}
+
+struct Face {
+  Vector3d normal;     // unit
+  Vector3d centroid;
+  double area = 0;
+  double longest_edge = 0;
+};
+
+std::vector<Face> faces_of(const io::Surface& s) {
+  std::vector<Face> faces;
+  faces.reserve(s.triangles.size());
+  for (const auto& t : s.triangles) {
+    const Vector3d &a = s.vertices[t[0]], &b = s.vertices[t[1]], &c = s.vertices[t[2]];
+    const Vector3d n = (b - a).cross(c - a);
+    Face f;
+    f.area = 0.5 * n.norm();
+    f.normal = f.area > 0 ? Vector3d(n.normalized()) : Vector3d::Zero();
+    f.centroid = (a + b + c) / 3;
+    f.longest_edge = std::max({(b - a).norm(), (c - b).norm(), (a - c).norm()});
+    faces.push_back(f);
+  }
+  return faces;
+}
+
+// The faces within `min_cos` of ±d.
+std::vector<int> terraces_along(const std::vector<Face>& faces, const Vector3d& d, double min_cos) {
+  std::vector<int> flat;
+  for (std::size_t t = 0; t < faces.size(); ++t)
+    if (faces[t].area > 0 && std::abs(faces[t].normal.dot(d)) >= min_cos) flat.push_back(int(t));
+  return flat;
+}
+
+// Heights (area, height) merged where consecutive ones lie within `tolerance`: the
+// area-weighted height and the area of each group, ascending.
+std::vector<std::pair<double, double>> group_heights(std::vector<std::pair<double, double>> by_height, double tolerance) {
+  std::sort(by_height.begin(), by_height.end());
+  std::vector<std::pair<double, double>> groups;   // (height, area)
+  double sum_h = 0, sum_a = 0, last = 0;
+  for (const auto& [h, a] : by_height) {
+    if (sum_a > 0 && h - last > tolerance) {
+      groups.push_back({sum_h / sum_a, sum_a});
+      sum_h = sum_a = 0;
+    }
+    sum_h += a * h;
+    sum_a += a;
+    last = h;
+  }
+  if (sum_a > 0) groups.push_back({sum_h / sum_a, sum_a});
+  return groups;
+}
+
+// Where triangle (a, b, c), with heights h above a plane, crosses it: false when it does not.
+bool cut(const std::array<Vector3d, 3>& x, const std::array<double, 3>& h, Vector3d& from, Vector3d& to) {
+  Vector3d ends[2];
+  int found = 0;
+  for (int k = 0; k < 3 && found < 2; ++k) {
+    const double ha = h[k], hb = h[(k + 1) % 3];
+    if ((ha < 0) == (hb < 0)) continue;   // a vertex on the plane counts as above it
+    ends[found++] = x[k] + (x[(k + 1) % 3] - x[k]) * (ha / (ha - hb));
+  }
+  if (found < 2) return false;
+  from = ends[0];
+  to = ends[1];
+  return true;
+}
+
+}  // namespace
+
+SliceStack detect_slices(const io::Surface& surface, const SliceOptions& o) {
+  check(o);
+  SliceStack stack;
+  const auto not_found = [&](const std::string& why) {
+    stack.found = false;
+    stack.why_not = why;
+    stack.contour.clear();
+    return stack;
+  };
+  const std::vector<Face> faces = faces_of(surface);
+  double total_area = 0;
+  Eigen::Matrix3d spread = Eigen::Matrix3d::Zero();
+  for (const Face& f : faces) {
+    total_area += f.area;
+    spread += f.area * f.normal * f.normal.transpose();
+  }
+  if (!(total_area > 0)) return not_found("the surface has no area");
+
+  // The main normal direction, then refined on the terraces it picks.
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(spread);
+  Vector3d d = eigen.eigenvectors().col(2);
+  const double min_cos = std::cos(o.flat_angle_deg * M_PI / 180);
+  std::vector<int> flat = terraces_along(faces, d, min_cos);
+  Vector3d mean = Vector3d::Zero();
+  for (int t : flat) mean += faces[t].area * (faces[t].normal.dot(d) < 0 ? -1.0 : 1.0) * faces[t].normal;
+  if (mean.norm() > 0) d = mean.normalized();
+  Eigen::Index largest = 0;
+  d.cwiseAbs().maxCoeff(&largest);
+  if (d[largest] < 0) d = -d;   // its largest component positive: the same stack, the same direction
+  flat = terraces_along(faces, d, min_cos);
+  stack.direction = d;
+  double flat_area = 0;
+  std::vector<double> edges;
+  std::vector<std::pair<double, double>> by_height;
+  for (int t : flat) {
+    flat_area += faces[t].area;
+    edges.push_back(faces[t].longest_edge);
+    by_height.push_back({d.dot(faces[t].centroid), faces[t].area});
+  }
+  stack.terrace_share = flat_area / total_area;
+  if (stack.terrace_share < o.min_terrace_share) {
+    std::ostringstream why;
+    why << "terraces (normals within " << o.flat_angle_deg << " degrees of one direction) cover " << 100 * stack.terrace_share
+        << " % of the area, not " << 100 * o.min_terrace_share << " %";
+    return not_found(why.str());
+  }
+
+  // Terrace heights: one terrace's triangles lie within its tilt over one triangle of each other.
+  std::nth_element(edges.begin(), edges.begin() + edges.size() / 2, edges.end());
+  double low = d.dot(surface.vertices.front()), high = low;
+  for (const auto& x : surface.vertices) low = std::min(low, d.dot(x)), high = std::max(high, d.dot(x));
+  const double tolerance = edges[edges.size() / 2] * std::sin(o.flat_angle_deg * M_PI / 180) + 1e-9 * (high - low);
+  // Groups of a tiny share of the terraces are specks of flatness, not slices; many of them
+  // mean the terraces do not sit at a few heights.
+  double specks = 0;
+  for (const auto& [h, a] : group_heights(by_height, tolerance)) {
+    if (a >= 0.002 * flat_area) stack.levels.push_back(h);
+    else specks += a;
+  }
+  if (specks > 0.05 * flat_area) return not_found("the flat triangles lie at scattered heights");
+  if (int(stack.levels.size()) < o.min_levels)
+    return not_found("the terraces lie at " + std::to_string(stack.levels.size()) + " heights, not " +
+                     std::to_string(o.min_levels) + " or more");
+
+  // One spacing: every gap a multiple of the smallest, then the spacing fitted to all of them.
+  double smallest = stack.levels[1] - stack.levels[0];
+  for (std::size_t k = 1; k < stack.levels.size(); ++k) smallest = std::min(smallest, stack.levels[k] - stack.levels[k - 1]);
+  double gaps = 0, steps = 0;
+  for (std::size_t k = 1; k < stack.levels.size(); ++k) {
+    const double gap = stack.levels[k] - stack.levels[k - 1];
+    gaps += gap;
+    steps += std::round(gap / smallest);
+  }
+  stack.spacing_mm = gaps / steps;
+  for (std::size_t k = 1; k < stack.levels.size(); ++k) {
+    const double gap = stack.levels[k] - stack.levels[k - 1];
+    if (std::abs(gap - std::round(gap / stack.spacing_mm) * stack.spacing_mm) > o.spacing_tolerance * stack.spacing_mm) {
+      std::ostringstream why;
+      why << "the terraces are not evenly spaced: a gap of " << gap << " mm against a spacing of " << stack.spacing_mm << " mm";
+      return not_found(why.str());
+    }
+  }
+
+  // The contours: every triangle cut by the planes halfway between consecutive levels.
+  const double first = stack.levels.front() + 0.5 * stack.spacing_mm;
+  const int planes = int(std::lround((stack.levels.back() - stack.levels.front()) / stack.spacing_mm));
+  for (std::size_t t = 0; t < surface.triangles.size(); ++t) {
+    if (!(faces[t].area > 0)) continue;
+    const std::array<Vector3d, 3> x = {surface.vertices[surface.triangles[t][0]], surface.vertices[surface.triangles[t][1]],
+                                       surface.vertices[surface.triangles[t][2]]};
+    const double lo = std::min({d.dot(x[0]), d.dot(x[1]), d.dot(x[2])}), hi = std::max({d.dot(x[0]), d.dot(x[1]), d.dot(x[2])});
+    const int j0 = std::max(0, int(std::ceil((lo - first) / stack.spacing_mm)));
+    const int j1 = std::min(planes - 1, int(std::floor((hi - first) / stack.spacing_mm)));
+    for (int j = j0; j <= j1; ++j) {
+      const double plane = first + j * stack.spacing_mm;
+      Vector3d from, to;
+      if (!cut(x, {d.dot(x[0]) - plane, d.dot(x[1]) - plane, d.dot(x[2]) - plane}, from, to)) continue;
+      const double length = (to - from).norm();
+      if (!(length > 0)) continue;
+      const int pieces = int(std::ceil(length / o.contour_step_mm));
+      for (int k = 0; k < pieces; ++k)
+        stack.contour.push_back({from + (to - from) * ((k + 0.5) / pieces), faces[t].normal, length / pieces});
+    }
+  }
+  if (stack.contour.empty()) return not_found("no riser crosses the planes between the terraces");
+  // The rim crossings: every boundary edge cut by the same planes.
+  std::map<std::pair<int, int>, int> uses;
+  for (const auto& t : surface.triangles)
+    for (int k = 0; k < 3; ++k) {
+      const int a = t[k], b = t[(k + 1) % 3];
+      if (a != b) ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+  for (const auto& [edge, n] : uses) {
+    if (n != 1) continue;
+    const Vector3d &a = surface.vertices[edge.first], &b = surface.vertices[edge.second];
+    const double ha = d.dot(a), hb = d.dot(b);
+    const int j0 = std::max(0, int(std::ceil((std::min(ha, hb) - first) / stack.spacing_mm)));
+    const int j1 = std::min(planes - 1, int(std::floor((std::max(ha, hb) - first) / stack.spacing_mm)));
+    for (int j = j0; j <= j1; ++j) {
+      const double plane = first + j * stack.spacing_mm;
+      if ((ha < plane) != (hb < plane)) stack.rim_crossings.push_back(a + (b - a) * ((plane - ha) / (hb - ha)));
+    }
+  }
+  stack.found = true;
+  return stack;
+}
+
+}  // namespace phrenic::registration
