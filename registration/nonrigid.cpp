@@ -568,6 +568,31 @@ std::vector<ContourPair> contour_pairs(const Moving& m, const io::Surface& shape
   return pairs;
 }
 
+// Across a slice stack, the closest points `c` (at the positions p) as slab pairs: a vertex over a
+// terrace only when it lies outside that terrace's slice (farther than half the spacing from it
+// along the stack), pulled back to the slice's face; every other pair is dropped (the contours
+// stand for the risers).
+void slab_pairs(Correspondences& c, const Moving& m, const std::vector<Vector3d>& p, const io::Surface& target,
+                const SliceStack& stack) {
+  const Vector3d& d = stack.direction;
+  const double flat = std::cos(2 * M_PI / 180);
+  for (std::size_t i = 0; i < c.w.size(); ++i) {
+    if (c.w[i] == 0) continue;
+    c.w[i] = 0;
+    const auto& t = target.triangles[c.triangle[i]];
+    const Vector3d n = (target.vertices[t[1]] - target.vertices[t[0]]).cross(target.vertices[t[2]] - target.vertices[t[0]]);
+    if (!(std::abs(n.dot(d)) >= flat * n.norm())) continue;   // a riser
+    const double above = d.dot(p[i] - (m.centre + m.scale * c.u[i]));
+    const double excess = std::abs(above) - 0.5 * stack.spacing_mm;
+    if (!(excess > 0)) continue;
+    const Vector3d face = p[i] - d * (above > 0 ? excess : -excess);
+    c.u[i] = (face - m.centre) / m.scale;
+    c.normal[i] = d;
+    c.distance[i] = excess;
+    c.w[i] = 1;
+  }
+}
+
 // The global stage's metric of pair i, w_i P_i: point-to-plane (n nᵀ) for a surface pair,
 // point-to-line (I − t tᵀ) for a rim pair; across a slice stack, a rim pair only holds the
 // direction normal to both the rim and the stack.
@@ -779,7 +804,7 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
     surface = closest_pairs(m, shape, target_distance, target_normals, options, hints);
     if (!stacked) return;
     surface.across = slices.direction;
-    std::fill(surface.w.begin(), surface.w.end(), 0.0);
+    slab_pairs(surface, m, shape.vertices, target, slices);
     contours = contour_pairs(m, shape, slices, options, weight_per_mm, surface.signed_normals);
     crossings = crossing_pairs(m, shape.vertices, slices, options, crossing_share);
   };

@@ -41,15 +41,23 @@
 // 0.04 to 0.1 keeps the partial target within 2 mm (1.7–1.9), 0.07 is the middle.
 //
 // A target rebuilt from thick slices (slices.found, registration/slices.hpp) is matched through
-// its contours instead: its terraces lie flat whatever the slope beneath (closest points there
-// pull toward the steps), its risers' mid-heights lie on the organ. Every contour point takes its
-// closest point on the deformed moving surface, as barycentric weights β of one moving triangle,
-// and adds c_w |Σ_k β_k X_kᵀ v_k − c|² (point-to-plane along the moving normal in the global
-// stage); contour_weight scales their sum to that many closest points per moving vertex. A
-// contour point is dropped when farther than max_distance_mm, when its closest point lies on the
-// moving boundary, or when the moving normal faces away from the riser's (both flattened across
-// the stack). Of the vertices' closest points only the rim pairs stay, and they leave a vertex's
-// height along the stack free (the rim's height is only known to a slice).
+// what its staircase holds exactly instead: its terraces lie flat whatever the slope beneath
+// (closest points there pull toward the steps), its risers' mid-heights lie on the organ.
+//  - Contour pairs: every contour point takes its closest point on the deformed moving surface,
+//    as barycentric weights β of one moving triangle, and adds c_w |Σ_k β_k X_kᵀ v_k − c|²
+//    (point-to-plane along the moving normal in the global stage); contour_weight scales their
+//    sum to that many closest points per moving vertex. A contour point is dropped when farther
+//    than max_distance_mm, when its closest point lies on the moving boundary, or when the moving
+//    normal faces away from the riser's (both flattened across the stack).
+//  - Slab pairs: a vertex whose closest point lies on a terrace is pulled only when it lies
+//    outside that terrace's slice, back to the slice's face (the organ lies within it); closest
+//    points on the risers are dropped.
+//  - Rim pairs leave a vertex's height along the stack free (the rim's height is only known to a
+//    slice); the rim's crossings of the mid-planes, where it is known, take their closest point on
+//    the moving rim (point-to-line in the global stage) and weigh, in all, what the rim pairs do
+//    (rim_weight, schedule_rim_weight times the number of moving rim vertices).
+// On the registration ground truth's staircase (tests/test_register.cpp, 20 mm deformation) the
+// vertex error falls from 2.7 to 2.0 mm and the residual to the truth from 1.1 to 0.46 mm.
 //
 // For each stiffness α of the schedule, steps repeat until no vertex moves more than tolerance
 // mm in a step, or max_steps_per_stiffness. The defaults take few steps per level on purpose:

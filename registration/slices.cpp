@@ -1,6 +1,6 @@
 #include "registration/slices.hpp"
 
-#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -43,6 +43,13 @@ std::vector<Face> faces_of(const io::Surface& s) {
     faces.push_back(f);
   }
   return faces;
+}
+
+// n or −n: the one whose largest component is positive (the same stack, the same direction).
+Vector3d canonical(const Vector3d& n) {
+  Eigen::Index largest = 0;
+  n.cwiseAbs().maxCoeff(&largest);
+  return n[largest] < 0 ? Vector3d(-n) : n;
 }
 
 // The faces within `min_cos` of ±d.
@@ -100,27 +107,29 @@ SliceStack detect_slices(const io::Surface& surface, const SliceOptions& o) {
   };
   const std::vector<Face> faces = faces_of(surface);
   double total_area = 0;
-  Eigen::Matrix3d spread = Eigen::Matrix3d::Zero();
-  for (const Face& f : faces) {
-    total_area += f.area;
-    spread += f.area * f.normal * f.normal.transpose();
-  }
+  for (const Face& f : faces) total_area += f.area;
   if (!(total_area > 0)) return not_found("the surface has no area");
 
-  // The main normal direction, then refined on the terraces it picks.
-  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eigen(spread);
-  Vector3d d = eigen.eigenvectors().col(2);
+  // The direction most of the area faces: normals (up to sign) binned on a 0.6° grid, the
+  // heaviest bin, then refined on the terraces it picks. (The risers may outweigh the terraces,
+  // but they face every way around the stack.)
+  std::map<std::array<int, 3>, double> bins;
+  for (const Face& f : faces)
+    if (f.area > 0) {
+      const Vector3d n = canonical(f.normal);
+      bins[{int(std::lround(100 * n.x())), int(std::lround(100 * n.y())), int(std::lround(100 * n.z()))}] += f.area;
+    }
+  const auto heaviest = std::max_element(bins.begin(), bins.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
+  Vector3d d = Vector3d(heaviest->first[0], heaviest->first[1], heaviest->first[2]).normalized();
   const double min_cos = std::cos(o.flat_angle_deg * M_PI / 180);
   std::vector<int> flat = terraces_along(faces, d, min_cos);
   Vector3d mean = Vector3d::Zero();
   for (int t : flat) mean += faces[t].area * (faces[t].normal.dot(d) < 0 ? -1.0 : 1.0) * faces[t].normal;
-  if (mean.norm() > 0) d = mean.normalized();
-  Eigen::Index largest = 0;
-  d.cwiseAbs().maxCoeff(&largest);
-  if (d[largest] < 0) d = -d;   // its largest component positive: the same stack, the same direction
+  if (mean.norm() > 0) d = canonical(mean.normalized());
   flat = terraces_along(faces, d, min_cos);
   stack.direction = d;
-  double flat_area = 0;
+  double flat_area = 0, footprint = 0;
+  for (const Face& f : faces) footprint += f.area * std::abs(f.normal.dot(d));
   std::vector<double> edges;
   std::vector<std::pair<double, double>> by_height;
   for (int t : flat) {
@@ -128,11 +137,11 @@ SliceStack detect_slices(const io::Surface& surface, const SliceOptions& o) {
     edges.push_back(faces[t].longest_edge);
     by_height.push_back({d.dot(faces[t].centroid), faces[t].area});
   }
-  stack.terrace_share = flat_area / total_area;
+  stack.terrace_share = footprint > 0 ? flat_area / footprint : 0.0;
   if (stack.terrace_share < o.min_terrace_share) {
     std::ostringstream why;
     why << "terraces (normals within " << o.flat_angle_deg << " degrees of one direction) cover " << 100 * stack.terrace_share
-        << " % of the area, not " << 100 * o.min_terrace_share << " %";
+        << " % of the surface's footprint along it, not " << 100 * o.min_terrace_share << " %";
     return not_found(why.str());
   }
 

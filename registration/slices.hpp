@@ -9,8 +9,9 @@
 // boundaries). detect_slices() finds the stack and cuts its risers with those mid-planes; the
 // elastic stage then matches the moving surface to these contours (nonrigid.hpp).
 //
-// Detection: the triangles whose normal lies within flat_angle_deg of the area-weighted main
-// normal direction are terraces; they must hold at least min_terrace_share of the area, sit at
+// Detection: the triangles whose normal lies within flat_angle_deg of the direction most of the
+// area faces are terraces; they must cover at least min_terrace_share of the surface's footprint
+// along that direction (its area seen along it: the risers hardly count there), sit at
 // min_levels or more distinct heights along that direction, and those heights must be spaced by
 // multiples of one spacing (within spacing_tolerance of it). A smooth surface, a plane or a
 // surface with a few flat patches is not a stack.
@@ -25,7 +26,7 @@ namespace phrenic::registration {
 
 struct SliceOptions {
   double flat_angle_deg = 2;        // a terrace's normal within this of the stack direction, (0, 45)
-  double min_terrace_share = 0.4;   // of the surface's area, (0, 1]
+  double min_terrace_share = 0.5;   // of the surface's footprint along the direction, (0, 1]
   int min_levels = 3;               // >= 2
   double spacing_tolerance = 0.1;   // a gap's distance to a multiple of the spacing, as a share of it, (0, 0.5)
   double contour_step_mm = 2;       // longest piece of contour one point stands for, > 0
@@ -44,7 +45,7 @@ struct SliceStack {
   Eigen::Vector3d direction = Eigen::Vector3d::Zero();   // unit, across the slices
   double spacing_mm = 0;
   std::vector<double> levels;       // terrace heights along direction (mm), ascending
-  double terrace_share = 0;         // of the area
+  double terrace_share = 0;         // of the footprint along direction
   std::vector<ContourPoint> contour;   // on the mid-planes between consecutive levels
   // Where the boundary crosses the same planes: points on the organ's rim (elsewhere the rim's
   // height is only known to a slice).

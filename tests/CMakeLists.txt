@@ -15,6 +15,7 @@ add_executable(phrenic_tests
   test_distance.cpp
   test_rigid.cpp
   test_nonrigid.cpp
+  test_slices.cpp
   test_register.cpp
 )
 target_link_libraries(phrenic_tests PRIVATE phrenic_pipeline GTest::gtest_main yaml-cpp)

@@ -261,6 +261,30 @@ TEST(Nonrigid, RecoversASmoothDeformationOnAnotherMesh) {
   EXPECT_LT(r.rejected, int(s.moving.vertices.size()) / 10);
 }
 
+// The registration stage's options (pipeline/register.hpp: rim pairs, the global stage, a softer
+// schedule) on this fixture, whose deformation lies along the normal only: the surface is matched
+// as closely, but the global affine stage absorbs part of the bumps as a vertical stretch whose
+// slide along the sloped surface the schedule does not undo (a known limit, docs/registration.md).
+TEST(Nonrigid, PipelineOptionsOnADeformationAlongTheNormal) {
+  const Shapes& s = shapes();
+  NonrigidOptions o;
+  o.rim_distance_mm = 20;
+  o.global_steps = 20;
+  o.stiffness = {2, 1, 0.5, 0.2, 0.1};
+  const NonrigidResult r = match(s.target, o);
+  ASSERT_TRUE(r.ok) << r.message;
+  o.global_steps = 0;
+  const NonrigidResult without_global = match(s.target, o);
+  const Errors e = errors(r.vertices, s.params, s.target_distance), e0 = errors(without_global.vertices, s.params, s.target_distance);
+  print("pipeline options", r, e);
+  print("the same without the global stage", without_global, e0);
+  EXPECT_EQ(r.global_model, "affine");
+  EXPECT_LE(e.rms_to_surface_mm, 0.1);
+  EXPECT_LE(e0.rms_to_surface_mm, 0.1);
+  EXPECT_LT(e0.mean_mm, 1);
+  EXPECT_LT(e.mean_mm, 6);   // measured 5.3: the limit above, held so that it does not grow unseen
+}
+
 TEST(Nonrigid, NoisyTarget) {
   const Shapes& s = shapes();
   const NonrigidResult r = match(noisy(s.target, 1.0));
@@ -333,6 +357,34 @@ TEST(Nonrigid, StaircaseTarget) {
   EXPECT_GT(staircase_itself.rms_to_surface_mm, 1.5);
   EXPECT_LT(e.mean_mm, 2);
   EXPECT_LT(e.rms_to_surface_mm, 0.75 * staircase_itself.rms_to_surface_mm);
+}
+
+// The same staircase found as a slice stack and matched through its contours (the risers cut
+// halfway between terraces) and its slabs instead of its terraces: the terraces' ±5 mm steps no
+// longer pull.
+TEST(Nonrigid, StaircaseTargetThroughItsContours) {
+  const Shapes& s = shapes();
+  const io::Surface stairs = staircase(100);
+  const SurfaceDistance stairs_distance(stairs);
+  const SliceStack stack = detect_slices(stairs);
+  ASSERT_TRUE(stack.found) << stack.why_not;
+  EXPECT_NEAR(stack.direction.z(), 1, 1e-12);
+  EXPECT_NEAR(stack.spacing_mm, 10, 1e-9);
+  NonrigidOptions o;
+  o.stiffness = {5, 2, 1};
+  const NonrigidResult through_terraces = match_nonrigid(s.moving, stairs, stairs_distance, o);
+  const NonrigidResult r = match_nonrigid(s.moving, stairs, stairs_distance, o, stack);
+  ASSERT_TRUE(r.ok) << r.message;
+  EXPECT_EQ(r.contour_points, int(stack.contour.size()));
+  EXPECT_GT(r.contour_pairs, 0.9 * r.contour_points);
+  const Errors e = errors(r.vertices, s.params, s.target_distance), before = errors(through_terraces.vertices, s.params, s.target_distance);
+  print("staircase, its terraces", through_terraces, before);
+  print("staircase, its contours", r, e);
+  std::printf("  contour points %d, kept %d, %.3f mm RMS from the matched surface\n", r.contour_points, r.contour_pairs, r.contour_rms_mm);
+  // measured: mean 1.41 → 0.98 mm, RMS to the true surface 1.21 → 0.81 mm (what is left lies
+  // where no contour is: the square's border, with no rim pairs here, and the tops)
+  EXPECT_LT(e.mean_mm, before.mean_mm);
+  EXPECT_LT(e.rms_to_surface_mm, 0.75 * before.rms_to_surface_mm);
 }
 
 // The icosahedron subdivided `levels` times (each triangle into four), on the unit sphere.
