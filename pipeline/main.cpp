@@ -229,10 +229,22 @@ int run_compare(const std::string& predicted_path, const std::string& reference_
 struct RegisterArgs {
   std::string template_path, target_path, out_dir, template_axes, target_axes, diaphragm;
   std::vector<std::string> target_repairs;
-  bool similarity = false, quiet = false, no_self_intersections = false, no_rim_pairs = false;
+  bool similarity = false, quiet = false, no_self_intersections = false, no_rim_pairs = false, no_slices = false;
   int threads = 0;
   int match_vertices = pipeline::RegisterOptions{}.match_vertices;
 };
+
+// One line on the target's slice stack when it has one, else nothing.
+std::string slice_summary(const pipeline::RegisterResult& r) {
+  const registration::SliceStack& stack = r.slices;
+  if (!stack.found) return "";
+  std::ostringstream line;
+  line << "register: target: a stack of " << stack.spacing_mm << " mm slices along (" << stack.direction.transpose() << "), "
+       << stack.levels.size() << " terraces (" << 100 * stack.terrace_share << " % of the area); matched through "
+       << r.nonrigid.contour_pairs << " of " << r.nonrigid.contour_points << " contour points (rms " << r.nonrigid.contour_rms_mm
+       << " mm) and " << r.nonrigid.rim_crossing_pairs << " of " << stack.rim_crossings.size() << " rim crossings\n";
+  return line.str();
+}
 
 int run_register(const RegisterArgs& a) {
   check_threads(a.threads);
@@ -247,6 +259,7 @@ int run_register(const RegisterArgs& a) {
   options.threads = a.threads;
   options.self_intersections = !a.no_self_intersections;
   if (a.no_rim_pairs) options.nonrigid.rim_distance_mm = 0;
+  options.detect_slices = !a.no_slices;
   if (a.match_vertices < 1) throw io::InputError("--match-vertices: expected a count >= 1, got " + std::to_string(a.match_vertices));
   options.match_vertices = a.match_vertices;
   const double read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -264,6 +277,7 @@ int run_register(const RegisterArgs& a) {
               << inputs.target.surface.vertices.size() << " vertices, " << inputs.target.surface.triangles.size() << " triangles\n"
               << "register: " << (a.similarity ? "similarity" : "rigid") << " (" << rigid.initialisation << "): "
               << rigid.iterations << " iterations, rms " << rigid.rms_mm << " mm, scale " << rigid.transform.scale << "\n"
+              << slice_summary(r)
               << "register: non-rigid: " << r.nonrigid.global_steps << " " << r.nonrigid.global_model << " steps (" << r.nonrigid.rim_pairs_at_start << " of "
               << r.nonrigid.rim_vertices << " rim vertices paired), " << r.nonrigid.steps << " steps, rms "
               << (r.nonrigid.rms_history.empty() ? 0.0 : r.nonrigid.rms_history.back()) << " mm\n"
@@ -356,6 +370,8 @@ int main(int argc, char** argv) {
   registration->add_flag("--no-self-intersections", reg.no_self_intersections, "skip the self-intersection check");
   registration->add_flag("--no-rim-pairs", reg.no_rim_pairs,
                          "do not pair the template's rim with the target's, and so no global affine or rigid stage (for a target whose boundary is a cut, not the diaphragm's edge)");
+  registration->add_flag("--no-slices", reg.no_slices,
+                         "match the target's surface even when it is a stack of thick slices (terraces and risers), not its contours");
   registration->add_option("--match-vertices", reg.match_vertices, "a diaphragm with fewer vertices is matched subdivided (default 500)");
   registration->add_option("--threads", reg.threads, "threads (0: every core)");
   registration->add_flag("--quiet", reg.quiet, "no summary on stderr");

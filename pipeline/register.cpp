@@ -631,6 +631,20 @@ json registration_json(const RegisterInputs& in, const RegisterOptions& opt, con
                    {"stiffness", opt.nonrigid.stiffness},
                    {"rms_history_mm", r.nonrigid.rms_history},
                    {"rejected", r.nonrigid.rejected}};
+  const registration::SliceStack& stack = r.slices;
+  j["slices"] = {{"detected", opt.detect_slices},
+                 {"found", stack.found},
+                 {"why_not", stack.found || !opt.detect_slices ? "" : stack.why_not},
+                 {"terrace_share", stack.terrace_share}};
+  if (stack.found)
+    j["slices"].update({{"direction", vec_json(stack.direction)},
+                        {"spacing_mm", stack.spacing_mm},
+                        {"levels_mm", stack.levels},
+                        {"contour_points", r.nonrigid.contour_points},
+                        {"contour_pairs", r.nonrigid.contour_pairs},
+                        {"contour_rms_mm", r.nonrigid.contour_rms_mm},
+                        {"rim_crossings", stack.rim_crossings.size()},
+                        {"rim_crossing_pairs", r.nonrigid.rim_crossing_pairs}});
   j["carry"] = {{"centres", r.carry_centres},
                 {"regularisation", opt.carry.regularisation},
                 {"carried_particles", T.surface.vertices.size() - T.diaphragm.size()},

@@ -19,6 +19,7 @@
 #include "pipeline/scene.hpp"
 #include "pipeline/simulate.hpp"
 #include "registration/carry.hpp"
+#include "sim/geometry.hpp"
 #include "sim/model.hpp"
 #include "test_util.hpp"
 
@@ -426,13 +427,12 @@ Recovery recover_from(Target kind, double largest_mm) {
 
 // The issue asks for vertices within 2 mm (mean) and a residual RMS ≤ 0.5 mm under a smooth
 // deformation of up to 20 mm. Measured (docs/registration.md), vertex error at 8 / 20 mm: clean
-// 0.53 / 1.46, noise 0.88 / 1.86, partial 0.57 / 1.78, slices 3.4 / 2.7. The clean, the noisy and
-// the partial target meet both numbers. The staircase does not: its terraces carry no slope, so
-// only its rim and risers tell where along the surface it lies, and its residual to the truth is
-// 0.9–1.1 mm (the ±5 mm steps hide the dome's shape within a slice). What is left of the error
-// is mostly the deformation's non-affine slide along the surface (1.2 mm mean on this truth),
-// which closest points cannot see. These tests hold the issue's numbers where they are met and
-// the present accuracy elsewhere, so that a regression shows.
+// 0.53 / 1.46, noise 0.88 / 1.86, partial 0.57 / 1.78, slices 0.52 / 1.95; residual to the truth
+// 0.14 / 0.24, 0.41 / 0.47, (matched) 0.13 / 0.23, 0.49 / 0.46. The staircase is matched through
+// its contours and rim crossings (registration/slices.hpp); its margins are the thinnest, and
+// other phases of the slices do not all meet the residual (see the phase test below). What is
+// left of the error is mostly the deformation's non-affine slide along the surface (1.2 mm mean
+// on this truth), which closest points cannot see.
 TEST(RegisterStage, RecoversAKnownMotionAndDeformation) {
   EXPECT_EQ(make_target(Target::Clean, truth_for(dome_mesh(10))).triangles.size(), dome_mesh(7, 140, 100, 0.13, {3.1, 2.3}).triangles.size());
   for (double largest : {8.0, 20.0}) {
@@ -481,9 +481,37 @@ TEST(RegisterStage, RecoversFromAStaircaseOfTenMillimetreSlices) {
   for (double largest : {8.0, 20.0}) {
     const Recovery r = recover_from(Target::Slices, largest);
     EXPECT_TRUE(r.result.ok);
-    EXPECT_LT(r.mean_mm, largest == 8 ? 4.0 : 3.2) << largest;    // not the issue's 2 mm (see above)
-    EXPECT_LE(r.truth_rms, 1.2) << largest;
+    ASSERT_TRUE(r.result.slices.found) << r.result.slices.why_not;
+    EXPECT_NEAR(r.result.slices.spacing_mm, 10, 1e-9);
+    EXPECT_GT(r.result.slices.direction.dot(truth_for(dome_mesh(10)).rotation * Vector3d::UnitZ()), std::cos(1e-6));
+    EXPECT_GT(r.result.nonrigid.contour_pairs, 0.9 * r.result.nonrigid.contour_points);
+    EXPECT_GT(r.result.nonrigid.rim_crossing_pairs, 0);
+    EXPECT_LT(r.mean_mm, 2.0) << largest;
+    EXPECT_LE(r.truth_rms, 0.5) << largest;
   }
+}
+
+// The same staircase with its slices shifted by 2.5, 5 and 7.5 mm: the vertex error stays within
+// 2 mm (0.56–0.68 at 8 mm, 1.50–1.76 at 20); the residual to the truth is 0.20–0.45 mm, except
+// 0.60 mm at 20 mm and a 2.5 mm shift (the dome's top, above the last contour, is only bounded by
+// its slice). Held at the present accuracy.
+TEST(RegisterStage, RecoversFromStaircasesOfOtherPhases) {
+  const io::Surface templ = dome_mesh(10);
+  for (double largest : {8.0, 20.0})
+    for (double phase : {2.5, 5.0, 7.5}) {
+      const Truth truth = truth_for(templ, largest);
+      io::Surface stairs = dome_mesh(2, 140, 100, 0.05, {0.7, 0.4});
+      for (auto& x : stairs.vertices) {
+        Vector3d y = truth.deformed(x);
+        y.z() = 10 * (std::floor((y.z() - phase) / 10) + 0.5) + phase;
+        x = truth.rigid(y);
+      }
+      const Recovery r = recover(templ, stairs, truth);
+      std::cout << "[ slices shifted " << phase << " mm, up to " << largest << " mm ] " << describe(r) << "\n";
+      EXPECT_TRUE(r.result.slices.found) << phase;
+      EXPECT_LT(r.mean_mm, 2.0) << largest << " " << phase;
+      EXPECT_LE(r.truth_rms, 0.65) << largest << " " << phase;
+    }
 }
 
 // ================================================================================================
@@ -769,6 +797,10 @@ TEST(RegisterCli, TheTrunkOntoTheMriDiaphragm) {
   // 39 of the 64 rim vertices pair with the MRI's rim: a rigid global stage, then a damped affine
   EXPECT_EQ(j["nonrigid"]["global_model"], "rigid, then damped affine");
   EXPECT_GT(j["nonrigid"]["rim_pairs_at_start"].get<int>(), 0);
+  // a smooth MRI surface, not a stack of slices: the report says why
+  EXPECT_TRUE(j["slices"]["detected"].get<bool>());
+  EXPECT_FALSE(j["slices"]["found"].get<bool>());
+  EXPECT_NE(j["slices"]["why_not"].get<std::string>().find("terraces"), std::string::npos);
 }
 
 // Without rim pairs there is no global stage, and the report says so.
@@ -779,6 +811,58 @@ TEST(RegisterCli, TheTrunkOntoTheMriDiaphragmWithoutRimPairs) {
   EXPECT_EQ(j["nonrigid"]["rim_pairs_at_start"], 0);
   EXPECT_EQ(j["nonrigid"]["global_model"], "none");
   EXPECT_LT(j["residuals"]["predicted_to_reference"]["matched"]["rms"].get<double>(), 6.0);
+}
+
+TEST(RegisterCli, NoSlicesSkipsTheDetection) {
+  const fs::path dir = fresh_dir("phrenic-register-no-slices");
+  const CliRun r = cli("register --quiet --no-slices --template " + samples("trunk-healthy.yaml") + " --target " +
+                           test::camitk("diaphragm.pml") + " --target-axes LSA",
+                       dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_FALSE(j["slices"]["detected"].get<bool>());
+  EXPECT_FALSE(j["slices"]["found"].get<bool>());
+  EXPECT_EQ(j["slices"]["why_not"], "");
+}
+
+// The MRI diaphragm (subdivided three times) rebuilt from 10 mm slices along its superior axis (+y
+// in LSA): the trunk is registered onto the staircase, and its diaphragm measured against the MRI
+// surface itself. With the stack found and matched through its contours, the diaphragm lands
+// closer to the MRI than when the staircase is matched as a surface (--no-slices).
+TEST(RegisterStage, TheTrunkOntoTheMriDiaphragmRebuiltFromSlices) {
+  io::Surface mri = io::read_surface(test::camitk("diaphragm.pml")).surface;
+  std::vector<std::array<int, 2>> parents;
+  for (int l = 0; l < 3; ++l) sim::subdivide(mri.vertices, {&mri.triangles}, {}, parents);
+  io::Surface stairs = mri;
+  for (auto& x : stairs.vertices) x.y() = 10 * (std::floor(x.y() / 10) + 0.5);
+  const fs::path dir = fresh_dir("phrenic-register-mri-slices");
+  io::write_surface((dir / "stairs.vtp").string(), stairs);
+  pipeline::RegisterInputs in;
+  in.templ = pipeline::load_template(samples("trunk-healthy.yaml"));
+  in.target = pipeline::load_target((dir / "stairs.vtp").string(), "LSA");
+  const auto onto_mri = [&](const pipeline::RegisterResult& r) {
+    io::Surface diaphragm;
+    diaphragm.vertices = r.positions;
+    diaphragm.triangles = in.templ.diaphragm_triangles;
+    return pipeline::compare_surfaces(diaphragm, mri, pipeline::RegisterOptions().residuals);
+  };
+  const pipeline::RegisterResult sliced = pipeline::register_template(in, {});
+  pipeline::RegisterOptions off;
+  off.detect_slices = false;
+  const pipeline::RegisterResult as_surface = pipeline::register_template(in, off);
+  ASSERT_TRUE(sliced.slices.found) << sliced.slices.why_not;
+  EXPECT_FALSE(as_surface.slices.found);
+  EXPECT_NEAR(sliced.slices.spacing_mm, 10, 1e-9);
+  EXPECT_NEAR(sliced.slices.direction.y(), 1, 1e-9);
+  const pipeline::CompareResult a = onto_mri(sliced), b = onto_mri(as_surface);
+  const auto& a_to = a.predicted_to_reference.matched, &b_to = b.predicted_to_reference.matched;
+  std::cout << "[ mri from slices ] registered → MRI (matched) mean " << a_to.mean << " rms " << a_to.rms << " mm ("
+            << sliced.nonrigid.contour_pairs << " of " << sliced.nonrigid.contour_points << " contour points, "
+            << sliced.nonrigid.rim_crossing_pairs << " rim crossings); as a surface mean " << b_to.mean << " rms " << b_to.rms
+            << " mm\n";
+  EXPECT_TRUE(sliced.ok);
+  EXPECT_EQ(sliced.flipped_triangles, 0);
+  EXPECT_LT(a_to.rms, b_to.rms);
 }
 
 TEST(RegisterCli, TheTrunkOntoTheBodyParts3DThoracicFace) {
@@ -799,7 +883,7 @@ TEST(RegisterCli, PrintsTheReportWithoutOut) {
   EXPECT_TRUE(j["ok"].get<bool>());
   EXPECT_EQ(j["files"], nlohmann::json::array());
   EXPECT_LT(j["residuals"]["predicted_to_reference"]["area_weighted"]["max"].get<double>(), 1e-6);   // onto itself
-  for (const char* key : {"inputs", "rigid", "nonrigid", "carry", "residuals", "residuals_rigid_only", "quality", "timings_s"})
+  for (const char* key : {"inputs", "rigid", "slices", "nonrigid", "carry", "residuals", "residuals_rigid_only", "quality", "timings_s"})
     EXPECT_TRUE(j.contains(key)) << key;
 }
 
