@@ -93,17 +93,24 @@ struct Run {
   int template_vertices = 0, target_triangles = 0;
   pipeline::RegisterTimings timings;
   double rms = 0;
-  bool ok = false;
+  bool ok = false;                 // registered, and a slice stack found exactly when one is made and looked for
+  int contour_points = 0;
 };
 
-Run run(int n, int m, int threads) {
+// A 10k × m registration; `stairs`: the target rebuilt from 10 mm slices (its vertices snapped to
+// the slices' centres before the turn), matched through its contours unless `as_surface`.
+Run run(int n, int m, int threads, bool stairs = false, bool as_surface = false) {
   io::Surface templ;
   add_dome(templ, n, 140, 100, 0, 0);
   add_body(templ, n / 2, 140, 100, 1);
   templ.region_names = {"diaphragm", "body"};
   io::Surface target;
   add_dome(target, m / 2, 151, 108, 0.3, 0);   // a grid of v vertices has about 2v triangles
-  for (auto& x : target.vertices) x = kRotation * deformed(x) + kTranslation;
+  for (auto& x : target.vertices) {
+    Vector3d y = deformed(x);
+    if (stairs) y.z() = 10 * (std::floor(y.z() / 10) + 0.5);
+    x = kRotation * y + kTranslation;
+  }
   pipeline::RegisterInputs in;
   in.templ = pipeline::template_from_surface(templ, "template.vtp", "", "diaphragm");
   in.templ.axes = registration::AnatomicalAxes{};
@@ -111,13 +118,15 @@ Run run(int n, int m, int threads) {
   in.target.axes = registration::AnatomicalAxes{kRotation * Vector3d::UnitZ(), kRotation * Vector3d::UnitX()};
   pipeline::RegisterOptions options;
   options.threads = threads;
+  options.detect_slices = !as_surface;
   const pipeline::RegisterResult r = pipeline::register_template(in, options);
   Run out;
   out.template_vertices = int(in.templ.diaphragm.size());
   out.target_triangles = int(target.triangles.size());
   out.timings = r.timings;
   out.rms = r.residuals.predicted_to_reference.area_weighted.rms;
-  out.ok = r.ok;
+  out.ok = r.ok && r.slices.found == (stairs && !as_surface);
+  out.contour_points = r.nonrigid.contour_points;
   return out;
 }
 
@@ -161,5 +170,19 @@ int main(int argc, char** argv) {
       print_row(r, &base);
       std::fflush(stdout);
     }
+
+  std::printf("\nA target rebuilt from 10 mm slices (a staircase): matched through its contours, and as a\n"
+              "surface (--no-slices) in the same process; residual rms to the staircase itself\n\n");
+  std::printf("| template vertices | target triangles | target query | rigid | non-rigid | carry | residuals | quality | total | rms | | contour points | non-rigid × as a surface |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+  for (int m : quick ? std::vector<int>{100000} : std::vector<int>{25000, 100000, 400000}) {
+    const Run contours = run(10000, m, threads, true), surface = run(10000, m, threads, true, true);
+    std::printf("| %6d | %7d | %6.3f | %6.3f | %6.3f | %6.3f | %6.3f | %6.3f | %6.3f | %5.2f | %s | %6d | %5.2f |\n",
+                contours.template_vertices, contours.target_triangles, contours.timings.target_query_s, contours.timings.rigid_s,
+                contours.timings.nonrigid_s, contours.timings.carry_s, contours.timings.residuals_s, contours.timings.quality_s,
+                contours.timings.total_s, contours.rms, contours.ok && surface.ok ? "ok" : "rejected", contours.contour_points,
+                contours.timings.nonrigid_s / surface.timings.nonrigid_s);
+    std::fflush(stdout);
+  }
   return 0;
 }

@@ -884,7 +884,8 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
     for (int step = 0; step < options.max_steps_per_stiffness; ++step) {
       if (c.kept == 0) return fail(none_survive(c, options));
       std::vector<ContourPair> terms = contours;
-      for (ContourPair p : crossings) {
+      for (ContourPair p : crossings) {   // like the rim pairs, within the refining distance only
+        if (!(p.distance <= refine.distance_mm)) continue;
         p.w *= options.schedule_rim_weight;
         terms.push_back(p);
       }

@@ -55,7 +55,9 @@
 //  - Rim pairs leave a vertex's height along the stack free (the rim's height is only known to a
 //    slice); the rim's crossings of the mid-planes, where it is known, take their closest point on
 //    the moving rim (point-to-line in the global stage) and weigh, in all, what the rim pairs do
-//    (rim_weight, schedule_rim_weight times the number of moving rim vertices).
+//    (rim_weight, schedule_rim_weight times the number of moving rim vertices); in the schedule,
+//    like the rim pairs, only those within half the mean edge length (farther, the pull of a few
+//    heavy pairs on a jagged rim folded a triangle in bench_register).
 // On the registration ground truth's staircase (tests/test_register.cpp, 20 mm deformation) the
 // vertex error falls from 2.7 to 2.0 mm and the residual to the truth from 1.1 to 0.46 mm.
 //
