@@ -169,7 +169,7 @@ class NormalEquations {
     const int n = int(m.v.size());
     const double g2[4] = {1, 1, 1, gamma * gamma};
     std::vector<Eigen::Triplet<double>> pattern;
-    pattern.reserve(16 * std::size_t(n) + 8 * m.edges.size());
+    pattern.reserve(16 * std::size_t(n) + (coupled ? 32 : 8) * m.edges.size());
     for (int i = 0; i < n; ++i)
       for (int r = 0; r < 4; ++r)
         for (int c = 0; c < 4; ++c) pattern.emplace_back(4 * i + r, 4 * i + c, 1.0);
@@ -575,7 +575,7 @@ std::vector<ContourPair> contour_pairs(const Moving& m, const io::Surface& shape
 void slab_pairs(Correspondences& c, const Moving& m, const std::vector<Vector3d>& p, const io::Surface& target,
                 const SliceStack& stack) {
   const Vector3d& d = stack.direction;
-  const double flat = std::cos(2 * M_PI / 180);
+  const double flat = std::cos(stack.flat_angle_deg * M_PI / 180);
   for (std::size_t i = 0; i < c.w.size(); ++i) {
     if (c.w[i] == 0) continue;
     c.w[i] = 0;
@@ -601,7 +601,8 @@ Eigen::Matrix3d pair_metric(const Correspondences& c, std::size_t i) {
   if (t.isZero(0)) return c.w[i] * c.normal[i] * c.normal[i].transpose();
   if (c.across.isZero(0)) return c.w[i] * (Eigen::Matrix3d::Identity() - t * t.transpose());
   const Vector3d e = t.cross(c.across);
-  return e.norm() > 0 ? Eigen::Matrix3d(c.w[i] * e.normalized() * e.normalized().transpose()) : Eigen::Matrix3d::Zero();
+  if (!(e.norm() > 1e-6)) return c.w[i] * (Eigen::Matrix3d::Identity() - t * t.transpose());   // a rim along the stack
+  return c.w[i] * e.normalized() * e.normalized().transpose();
 }
 
 // One pair as the global stage weighs it: the moving point (normalised, homogeneous), its
@@ -818,6 +819,16 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
     }
     return c;
   };
+  // Why nothing pairs: on a slice stack, what its terms drop; else what the closest points' tests do.
+  const auto nothing_pairs = [&]() {
+    if (!stacked) return none_survive(surface, options);
+    std::ostringstream why;
+    why << "nothing pairs with the slice stack: none of its " << slices.contour.size()
+        << " contour points lies within " << options.max_distance_mm
+        << " mm of the moving surface off its boundary, facing its riser; no moving vertex lies outside the slice of the "
+           "terrace below or above it; no rim vertex or rim crossing pairs";
+    return why.str();
+  };
   query({});
   Correspondences c = paired(global);
   const auto moved_by = [&](std::vector<Vector3d> next) {   // max |change|, and the new shape
@@ -844,7 +855,7 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
   int accepted[3] = {0, 0, 0};   // steps taken in each of Affine, Rigid, Damped
   Eigen::Matrix3d rigid_linear = Eigen::Matrix3d::Identity();
   for (int step = 0; phase != Phase::Done && step < options.global_steps; ++step) {
-    if (c.kept == 0) return fail(none_survive(c, options));
+    if (c.kept == 0) return fail(nothing_pairs());
     const std::vector<GlobalPair> pairs = global_pairs(m, c, contours, crossings, options.rim_weight, options.global_trim);
     const Eigen::Matrix<double, 4, 3> current = X.topRows<4>();
     const Eigen::Matrix<double, 4, 3> A =
@@ -882,7 +893,7 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
 
   for (const double alpha : options.stiffness) {
     for (int step = 0; step < options.max_steps_per_stiffness; ++step) {
-      if (c.kept == 0) return fail(none_survive(c, options));
+      if (c.kept == 0) return fail(nothing_pairs());
       std::vector<ContourPair> terms = contours;
       for (ContourPair p : crossings) {   // like the rim pairs, within the refining distance only
         if (!(p.distance <= refine.distance_mm)) continue;
@@ -905,9 +916,10 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
     }
     result.rms_history.push_back(c.rms_mm);
   }
-  if (c.kept == 0) return fail("after the last stiffness, " + none_survive(c, options));
+  if (c.kept == 0) return fail("after the last stiffness, " + nothing_pairs());
   result.contour_pairs = int(contours.size());
-  result.rim_crossing_pairs = int(crossings.size());
+  result.rim_crossing_pairs = int(std::count_if(crossings.begin(), crossings.end(),
+                                                [&](const ContourPair& p) { return p.distance <= refine.distance_mm; }));
   if (stacked && !contours.empty()) {
     double sum_d2 = 0;
     for (const ContourPair& p : contours) sum_d2 += p.distance * p.distance;

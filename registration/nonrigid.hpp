@@ -42,24 +42,29 @@
 //
 // A target rebuilt from thick slices (slices.found, registration/slices.hpp) is matched through
 // what its staircase holds exactly instead: its terraces lie flat whatever the slope beneath
-// (closest points there pull toward the steps), its risers' mid-heights lie on the organ.
-//  - Contour pairs: every contour point takes its closest point on the deformed moving surface,
-//    as barycentric weights β of one moving triangle, and adds c_w |Σ_k β_k X_kᵀ v_k − c|²
-//    (point-to-plane along the moving normal in the global stage); contour_weight scales their
-//    sum to that many closest points per moving vertex. A contour point is dropped when farther
-//    than max_distance_mm, when its closest point lies on the moving boundary, or when the moving
-//    normal faces away from the riser's (both flattened across the stack).
-//  - Slab pairs: a vertex whose closest point lies on a terrace is pulled only when it lies
-//    outside that terrace's slice, back to the slice's face (the organ lies within it); closest
-//    points on the risers are dropped.
-//  - Rim pairs leave a vertex's height along the stack free (the rim's height is only known to a
-//    slice); the rim's crossings of the mid-planes, where it is known, take their closest point on
-//    the moving rim (point-to-line in the global stage) and weigh, in all, what the rim pairs do
-//    (rim_weight, schedule_rim_weight times the number of moving rim vertices); in the schedule,
-//    like the rim pairs, only those within half the mean edge length (farther, the pull of a few
-//    heavy pairs on a jagged rim folded a triangle in bench_register).
+// (closest points there pull toward the steps), its risers' mid-heights lie on the organ. Below,
+// d is the stack's direction, "height" a position along d, "flattened" projected onto the plane
+// normal to d, and a terrace's slice the slab of its height ± half the spacing.
+//  - Contour pairs: every contour point c takes its closest point on the deformed moving surface,
+//    as barycentric weights β of one moving triangle (corners k), and adds
+//    w_c |Σ_k β_k X_kᵀ v_k − c|² (in the global stage point-to-plane, along the moving normal);
+//    w_c is contour_weight times the contour length c stands for, scaled so that all of them
+//    weigh as one closest point per moving vertex. A contour point is dropped when farther than
+//    max_distance_mm, when its closest point lies on the moving boundary, or when the moving
+//    normal, flattened, faces away from the riser's normal, flattened (moving pieces whose normal
+//    lies within about 12° of d are not tested).
+//  - Slab pairs: a vertex whose closest point lies on a terrace (normal within the stack's
+//    flat_angle_deg of d) is pulled only when it lies outside that terrace's slice, with weight 1
+//    along d, back to the slice's face; closest points on risers are dropped.
+//  - Rim pairs leave a vertex's height free (point-to-line becomes the one direction normal to the
+//    rim and to d; the rim's height is only known to a slice). The rim's crossings of the
+//    mid-planes, where it is known, take their closest point on the moving rim (point-to-line in
+//    the global stage) and weigh, in all, what the rim pairs do (rim_weight, schedule_rim_weight,
+//    times the number of moving rim vertices); in the schedule, like the rim pairs, only those
+//    within half the mean edge length (farther, the pull of a few heavy pairs on a jagged rim
+//    folded a triangle in bench_register). None without rim pairs (rim_distance_mm = 0).
 // On the registration ground truth's staircase (tests/test_register.cpp, 20 mm deformation) the
-// vertex error falls from 2.7 to 2.0 mm and the residual to the truth from 1.1 to 0.46 mm.
+// vertex error falls from 2.7 to 1.9 mm and the residual to the truth from 1.1 to 0.46 mm.
 //
 // For each stiffness α of the schedule, steps repeat until no vertex moves more than tolerance
 // mm in a step, or max_steps_per_stiffness. The defaults take few steps per level on purpose:

@@ -32,7 +32,12 @@ struct Face {
 std::vector<Face> faces_of(const io::Surface& s) {
   std::vector<Face> faces;
   faces.reserve(s.triangles.size());
-  for (const auto& t : s.triangles) {
+  for (std::size_t k = 0; k < s.triangles.size(); ++k) {
+    const auto& t = s.triangles[k];
+    for (int c : t)
+      if (c < 0 || c >= int(s.vertices.size()))
+        throw std::invalid_argument("slice detection: triangle " + std::to_string(k) + " refers to vertex " + std::to_string(c) +
+                                    " of " + std::to_string(s.vertices.size()));
     const Vector3d &a = s.vertices[t[0]], &b = s.vertices[t[1]], &c = s.vertices[t[2]];
     const Vector3d n = (b - a).cross(c - a);
     Face f;
@@ -94,10 +99,10 @@ bool cut(const std::array<Vector3d, 3>& x, const std::array<double, 3>& h, Vecto
   return true;
 }
 
-}  // namespace
-
-SliceStack detect_slices(const io::Surface& surface, const SliceOptions& o) {
-  check(o);
+// The stack along (about) d: its terraces, levels, spacing, contours and rim crossings, or
+// found = false and why not.
+SliceStack stack_along(const io::Surface& surface, const std::vector<Face>& faces, Vector3d d,
+                       const SliceOptions& o) {
   SliceStack stack;
   const auto not_found = [&](const std::string& why) {
     stack.found = false;
@@ -105,24 +110,9 @@ SliceStack detect_slices(const io::Surface& surface, const SliceOptions& o) {
     stack.contour.clear();
     return stack;
   };
-  const std::vector<Face> faces = faces_of(surface);
-  double total_area = 0;
-  for (const Face& f : faces) total_area += f.area;
-  if (!(total_area > 0)) return not_found("the surface has no area");
-
-  // The direction most of the area faces: normals (up to sign) binned on a 0.6° grid, the
-  // heaviest bin, then refined on the terraces it picks. (The risers may outweigh the terraces,
-  // but they face every way around the stack.)
-  std::map<std::array<int, 3>, double> bins;
-  for (const Face& f : faces)
-    if (f.area > 0) {
-      const Vector3d n = canonical(f.normal);
-      bins[{int(std::lround(100 * n.x())), int(std::lround(100 * n.y())), int(std::lround(100 * n.z()))}] += f.area;
-    }
-  const auto heaviest = std::max_element(bins.begin(), bins.end(), [](const auto& a, const auto& b) { return a.second < b.second; });
-  Vector3d d = Vector3d(heaviest->first[0], heaviest->first[1], heaviest->first[2]).normalized();
   const double min_cos = std::cos(o.flat_angle_deg * M_PI / 180);
   std::vector<int> flat = terraces_along(faces, d, min_cos);
+  stack.flat_angle_deg = o.flat_angle_deg;
   Vector3d mean = Vector3d::Zero();
   for (int t : flat) mean += faces[t].area * (faces[t].normal.dot(d) < 0 ? -1.0 : 1.0) * faces[t].normal;
   if (mean.norm() > 0) d = canonical(mean.normalized());
@@ -150,14 +140,14 @@ SliceStack detect_slices(const io::Surface& surface, const SliceOptions& o) {
   double low = d.dot(surface.vertices.front()), high = low;
   for (const auto& x : surface.vertices) low = std::min(low, d.dot(x)), high = std::max(high, d.dot(x));
   const double tolerance = edges[edges.size() / 2] * std::sin(o.flat_angle_deg * M_PI / 180) + 1e-9 * (high - low);
-  // Groups of a tiny share of the terraces are specks of flatness, not slices; many of them
-  // mean the terraces do not sit at a few heights.
-  double specks = 0;
+  // Groups of a tiny share of the terraces are specks of flatness, not slices, unless they sit on
+  // the spacing the others give (a small top terrace); many specks left mean the terraces do not
+  // sit at a few heights.
+  std::vector<std::pair<double, double>> specks;
   for (const auto& [h, a] : group_heights(by_height, tolerance)) {
     if (a >= 0.002 * flat_area) stack.levels.push_back(h);
-    else specks += a;
+    else specks.push_back({h, a});
   }
-  if (specks > 0.05 * flat_area) return not_found("the flat triangles lie at scattered heights");
   if (int(stack.levels.size()) < o.min_levels)
     return not_found("the terraces lie at " + std::to_string(stack.levels.size()) + " heights, not " +
                      std::to_string(o.min_levels) + " or more");
@@ -180,8 +170,21 @@ SliceStack detect_slices(const io::Surface& surface, const SliceOptions& o) {
       return not_found(why.str());
     }
   }
+  double speck_area = 0;
+  const double base = stack.levels.front();
+  for (const auto& [h, a] : specks) {
+    const double steps_from_base = std::round((h - base) / stack.spacing_mm);
+    const bool on_grid = std::abs(h - base - steps_from_base * stack.spacing_mm) <= o.spacing_tolerance * stack.spacing_mm;
+    const bool known = std::any_of(stack.levels.begin(), stack.levels.end(),
+                                   [&](double l) { return std::abs(l - h) <= o.spacing_tolerance * stack.spacing_mm; });
+    if (on_grid && !known) stack.levels.push_back(h);
+    else if (!on_grid) speck_area += a;
+  }
+  std::sort(stack.levels.begin(), stack.levels.end());
+  if (speck_area > 0.05 * flat_area) return not_found("the flat triangles lie at scattered heights");
 
-  // The contours: every triangle cut by the planes halfway between consecutive levels.
+  // The contours: every triangle cut by the planes between the slices (halfway between the levels
+  // of the regular grid the terraces sit on, from the lowest to the highest).
   const double first = stack.levels.front() + 0.5 * stack.spacing_mm;
   const int planes = int(std::lround((stack.levels.back() - stack.levels.front()) / stack.spacing_mm));
   for (std::size_t t = 0; t < surface.triangles.size(); ++t) {
@@ -223,6 +226,45 @@ SliceStack detect_slices(const io::Surface& surface, const SliceOptions& o) {
   }
   stack.found = true;
   return stack;
+}
+
+}  // namespace
+
+SliceStack detect_slices(const io::Surface& surface, const SliceOptions& o) {
+  check(o);
+  const std::vector<Face> faces = faces_of(surface);
+  double total_area = 0;
+  for (const Face& f : faces) total_area += f.area;
+  if (!(total_area > 0)) {
+    SliceStack none;
+    none.why_not = "the surface has no area";
+    return none;
+  }
+  // Candidate directions: the heaviest bins of the normals (up to sign, 0.6° bins), at most three
+  // 10° or more apart. The terraces are one bin; a steep organ's risers may outweigh them, and a
+  // voxel surface's walls are bins too (stacks along the in-plane voxel size): of the stacks the
+  // candidates give, the one of the thickest slices is taken.
+  std::map<std::array<int, 3>, double> bins;
+  for (const Face& f : faces)
+    if (f.area > 0) {
+      const Vector3d n = canonical(f.normal);
+      bins[{int(std::lround(100 * n.x())), int(std::lround(100 * n.y())), int(std::lround(100 * n.z()))}] += f.area;
+    }
+  std::vector<std::pair<double, Vector3d>> by_weight;
+  for (const auto& [key, area] : bins) by_weight.push_back({area, Vector3d(key[0], key[1], key[2]).normalized()});
+  std::sort(by_weight.begin(), by_weight.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+  std::vector<Vector3d> candidates;
+  for (const auto& [area, n] : by_weight) {
+    if (candidates.size() == 3) break;
+    if (std::all_of(candidates.begin(), candidates.end(), [&](const Vector3d& c) { return std::abs(c.dot(n)) < std::cos(10 * M_PI / 180); }))
+      candidates.push_back(n);
+  }
+  SliceStack best = stack_along(surface, faces, candidates.front(), o);
+  for (std::size_t k = 1; k < candidates.size(); ++k) {
+    SliceStack other = stack_along(surface, faces, candidates[k], o);
+    if (other.found && (!best.found || other.spacing_mm > best.spacing_mm)) best = std::move(other);
+  }
+  return best;
 }
 
 }  // namespace phrenic::registration

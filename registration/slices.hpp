@@ -13,8 +13,17 @@
 // area faces are terraces; they must cover at least min_terrace_share of the surface's footprint
 // along that direction (its area seen along it: the risers hardly count there), sit at
 // min_levels or more distinct heights along that direction, and those heights must be spaced by
-// multiples of one spacing (within spacing_tolerance of it). A smooth surface, a plane or a
-// surface with a few flat patches is not a stack.
+// multiples of one spacing (within spacing_tolerance of it). Heights holding under 0.2 % of the
+// terraces' area are specks, not slices, unless they sit on that spacing (a small top terrace);
+// more than 5 % in specks off it is not a stack. The candidate directions are the three heaviest
+// bins of the normals (up to sign), 10° apart: a steep organ's risers can outweigh its terraces,
+// and a voxel surface is a stack along every axis; the stack of the thickest slices is taken. A
+// smooth surface, a plane or a surface with a few flat patches is not a stack.
+//
+// The contours are cut at the planes between slices: halfway between the levels of the regular
+// grid the terraces sit on, from the lowest level to the highest (none above the top terrace or
+// below the bottom one). ContourPoint::normal is the riser triangle's, oriented as the surface's
+// triangles are.
 #pragma once
 #include <Eigen/Core>
 #include <string>
@@ -46,7 +55,8 @@ struct SliceStack {
   double spacing_mm = 0;
   std::vector<double> levels;       // terrace heights along direction (mm), ascending
   double terrace_share = 0;         // of the footprint along direction
-  std::vector<ContourPoint> contour;   // on the mid-planes between consecutive levels
+  double flat_angle_deg = 0;        // how far from the direction a terrace's normal may lie (the options')
+  std::vector<ContourPoint> contour;   // on the planes between the slices
   // Where the boundary crosses the same planes: points on the organ's rim (elsewhere the rim's
   // height is only known to a slice).
   std::vector<Eigen::Vector3d> rim_crossings;

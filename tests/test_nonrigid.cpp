@@ -374,6 +374,7 @@ TEST(Nonrigid, StaircaseTargetThroughItsContours) {
   o.stiffness = {5, 2, 1};
   const NonrigidResult through_terraces = match_nonrigid(s.moving, stairs, stairs_distance, o);
   const NonrigidResult r = match_nonrigid(s.moving, stairs, stairs_distance, o, stack);
+  ASSERT_TRUE(through_terraces.ok) << through_terraces.message;
   ASSERT_TRUE(r.ok) << r.message;
   EXPECT_EQ(r.contour_points, int(stack.contour.size()));
   EXPECT_GT(r.contour_pairs, 0.9 * r.contour_points);

@@ -62,37 +62,10 @@ double dome_height(double x, double y) {
          45 * std::exp(-((x - 55) * (x - 55) / 4900 + y * y / 3600)) + 0.002 * x * y;
 }
 
-// A height-field mesh of the domes over the ellipse (x/a)² + (y/b)² ≤ 1 whose rim lies on the
-// ellipse: K = ceil(max(a, b) / spacing) rings around `centre` (inside the ellipse), ring k of 6k
-// vertices at centre (1 − k/K) + (k/K)(a cos θ, b sin θ), θ = 2πj/6k + phase. Two meshes of the
-// same surface with other centres share no vertex (with the same centre, only that one).
+// The domes on rings over the ellipse (x/a)² + (y/b)² ≤ 1 (test::ring_mesh), K = ceil(max(a, b) /
+// spacing) of them.
 io::Surface dome_mesh(double spacing, double a = 140, double b = 100, double phase = 0, Eigen::Vector2d centre = {0, 0}) {
-  io::Surface s;
-  const int K = int(std::ceil(std::max(a, b) / spacing));
-  std::vector<int> first(K + 1);
-  for (int k = 0; k <= K; ++k) {
-    first[k] = int(s.vertices.size());
-    const int n = std::max(1, 6 * k);
-    const double r = double(k) / K;
-    for (int j = 0; j < n; ++j) {
-      const double angle = 2 * M_PI * j / n + phase;
-      const double x = centre.x() * (1 - r) + r * a * std::cos(angle), y = centre.y() * (1 - r) + r * b * std::sin(angle);
-      s.vertices.emplace_back(x, y, dome_height(x, y));
-    }
-  }
-  for (int j = 0; j < 6; ++j) s.triangles.push_back({0, 1 + j, 1 + (j + 1) % 6});
-  // between rings k − 1 and k: walk both by angle, advancing the one whose next vertex comes first
-  for (int k = 2; k <= K; ++k) {
-    const int inner = 6 * (k - 1), outer = 6 * k;
-    for (int i = 0, j = 0; i < inner || j < outer;) {
-      const int p = first[k - 1] + i % inner, q = first[k] + j % outer;
-      if (i == inner || (j < outer && double(j + 1) / outer <= double(i + 1) / inner))
-        s.triangles.push_back({p, q, first[k] + (++j) % outer});
-      else
-        s.triangles.push_back({p, q, first[k - 1] + (++i) % inner});
-    }
-  }
-  return s;
+  return test::ring_mesh(int(std::ceil(std::max(a, b) / spacing)), a, b, phase, centre, dome_height);
 }
 
 // The known motion: a smooth deformation of at most 20 mm, then a rotation and a translation.
@@ -427,8 +400,9 @@ Recovery recover_from(Target kind, double largest_mm) {
 
 // The issue asks for vertices within 2 mm (mean) and a residual RMS ≤ 0.5 mm under a smooth
 // deformation of up to 20 mm. Measured (docs/registration.md), vertex error at 8 / 20 mm: clean
-// 0.53 / 1.46, noise 0.88 / 1.86, partial 0.57 / 1.78, slices 0.52 / 1.95; residual to the truth
-// 0.14 / 0.24, 0.41 / 0.47, (matched) 0.13 / 0.23, 0.49 / 0.46. The staircase is matched through
+// 0.53 / 1.46, noise 0.88 / 1.86, partial 0.57 / 1.78, slices 0.52 / 1.92; residual RMS (to the
+// target; noise and slices: to the truth; partial: matched area) 0.12 / 0.21, 0.41 / 0.47,
+// 0.13 / 0.23, 0.49 / 0.46. The staircase is matched through
 // its contours and rim crossings (registration/slices.hpp); its margins are the thinnest, and
 // other phases of the slices do not all meet the residual (see the phase test below). What is
 // left of the error is mostly the deformation's non-affine slide along the surface (1.2 mm mean

@@ -6,7 +6,9 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <map>
 #include <random>
+#include <tuple>
 #include <stdexcept>
 
 #include "io/surface_io.hpp"
@@ -22,32 +24,7 @@ using Eigen::Vector3d;
 double height(double x, double y) { return 60 - (x * x + y * y) / 300 + 0.15 * x; }
 
 // The dome on rings 2 mm apart (ring k: 6k vertices), its rim on the circle of radius 100.
-io::Surface dome_rings() {
-  io::Surface s;
-  const int K = 50;
-  std::vector<int> first(K + 1);
-  for (int k = 0; k <= K; ++k) {
-    first[k] = int(s.vertices.size());
-    const int n = std::max(1, 6 * k);
-    for (int j = 0; j < n; ++j) {
-      const double r = 100.0 * k / K, angle = 2 * M_PI * j / n + 0.1;
-      const double x = r * std::cos(angle), y = r * std::sin(angle);
-      s.vertices.emplace_back(x, y, height(x, y));
-    }
-  }
-  for (int j = 0; j < 6; ++j) s.triangles.push_back({0, 1 + j, 1 + (j + 1) % 6});
-  for (int k = 2; k <= K; ++k) {
-    const int inner = 6 * (k - 1), outer = 6 * k;
-    for (int i = 0, j = 0; i < inner || j < outer;) {
-      const int p = first[k - 1] + i % inner, q = first[k] + j % outer;
-      if (i == inner || (j < outer && double(j + 1) / outer <= double(i + 1) / inner))
-        s.triangles.push_back({p, q, first[k] + (++j) % outer});
-      else
-        s.triangles.push_back({p, q, first[k - 1] + (++i) % inner});
-    }
-  }
-  return s;
-}
+io::Surface dome_rings() { return test::ring_mesh(50, 100, 100, 0.1, {0, 0}, height); }
 
 // The pose of the stack in the scanner: turned 20° about (1, 2, 3), moved by (40, −30, 120).
 const Matrix3d kTurn = Eigen::AngleAxisd(20 * M_PI / 180, Vector3d(1, 2, 3).normalized()).toRotationMatrix();
@@ -121,6 +98,68 @@ TEST(Slices, FindsAStaircaseItsContoursAndItsRimCrossings) {
   }
 }
 
+// A steep organ (a paraboloid 80 mm high over a disc of radius 30 mm) voxelised on 2 × 2 mm
+// columns and 10 mm slices: every column inside the disc a flat top at its slice's centre, walls
+// where neighbouring tops differ (split at every level, so the mesh is conforming), a wall down
+// to level 0 at the disc's edge. Its walls outweigh its tops and are stacks themselves, along x
+// and y at the 2 mm column size.
+io::Surface voxel_stack() {
+  const int n = 30;   // columns across
+  const auto top = [](double x, double y) { return 80 * (1 - (x * x + y * y) / 900); };
+  const auto inside = [&](int i, int j) {
+    const double x = -30 + 2 * (i + 0.5), y = -30 + 2 * (j + 0.5);
+    return i >= 0 && j >= 0 && i < n && j < n && top(x, y) > 0;
+  };
+  const auto level = [&](int i, int j) {
+    return inside(i, j) ? int(std::floor(top(-30 + 2 * (i + 0.5), -30 + 2 * (j + 0.5)) / 10)) : -1;
+  };
+  io::Surface s;
+  std::map<std::tuple<int, int, int>, int> ids;   // (corner i, corner j, height index: 2 level + 1 or 0 for the base)
+  const auto vertex = [&](int i, int j, int h) {
+    const auto key = std::make_tuple(i, j, h);
+    if (const auto found = ids.find(key); found != ids.end()) return found->second;
+    s.vertices.emplace_back(-30 + 2.0 * i, -30 + 2.0 * j, h == 0 ? 0.0 : 10.0 * ((h - 1) / 2) + 5);
+    return ids[key] = int(s.vertices.size()) - 1;
+  };
+  const auto height_index = [](int l) { return l < 0 ? 0 : 2 * l + 1; };
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i) {
+      if (!inside(i, j)) continue;
+      const int h = height_index(level(i, j));
+      s.triangles.push_back({vertex(i, j, h), vertex(i + 1, j, h), vertex(i + 1, j + 1, h)});
+      s.triangles.push_back({vertex(i, j, h), vertex(i + 1, j + 1, h), vertex(i, j + 1, h)});
+      // walls toward every lower neighbour (outside counts as the base), one slice at a time
+      const std::array<std::array<int, 4>, 4> sides = {{{1, 0, 1, 1}, {-1, 0, 0, 0}, {0, 1, 0, 1}, {0, -1, 0, 0}}};
+      for (const auto& [di, dj, ci, cj] : sides) {
+        const int other = level(i + di, j + dj);
+        if (other >= level(i, j)) continue;
+        // the shared edge's corners (p, q)
+        const int pi = i + ci, pj = j + cj, qi = di != 0 ? pi : pi + 1, qj = di != 0 ? pj + 1 : pj;
+        for (int l = level(i, j); l > other; --l) {
+          const int a = height_index(l), b = height_index(l - 1);
+          s.triangles.push_back({vertex(pi, pj, a), vertex(qi, qj, a), vertex(qi, qj, b)});
+          s.triangles.push_back({vertex(pi, pj, a), vertex(qi, qj, b), vertex(pi, pj, b)});
+        }
+      }
+    }
+  return s;
+}
+
+TEST(Slices, AVoxelStackIsFoundAlongItsThickSlices) {
+  const io::Surface s = voxel_stack();
+  double tops = 0, walls = 0;
+  for (const auto& t : s.triangles) {
+    const Vector3d n = (s.vertices[t[1]] - s.vertices[t[0]]).cross(s.vertices[t[2]] - s.vertices[t[0]]);
+    (std::abs(n.z()) > 0.99 * n.norm() ? tops : walls) += 0.5 * n.norm();
+  }
+  std::printf("  tops %.0f mm², walls %.0f mm²\n", tops, walls);
+  EXPECT_GT(walls, 2 * tops);   // each of the x and y walls outweighs the tops
+  const SliceStack stack = detect_slices(s);
+  ASSERT_TRUE(stack.found) << stack.why_not;
+  EXPECT_NEAR(std::abs(stack.direction.z()), 1, 1e-12);
+  EXPECT_NEAR(stack.spacing_mm, 10, 1e-9);
+}
+
 TEST(Slices, TheDirectionDoesNotDependOnOrientationOrPhase) {
   io::Surface stack = ten_mm_stack();
   const SliceStack a = detect_slices(stack);
@@ -180,6 +219,13 @@ TEST(Slices, RefusesBadOptions) {
   refuses([](SliceOptions& o) { o.min_levels = 1; });
   refuses([](SliceOptions& o) { o.spacing_tolerance = 0.5; });
   refuses([](SliceOptions& o) { o.contour_step_mm = NAN; });
+  refuses([](SliceOptions& o) { o.contour_step_mm = 0; });
+  refuses([](SliceOptions& o) { o.contour_step_mm = INFINITY; });
+  refuses([](SliceOptions& o) { o.spacing_tolerance = 0; });
+  refuses([](SliceOptions& o) { o.min_terrace_share = 1.5; });
+  io::Surface bad = s;
+  bad.triangles[7][1] = int(bad.vertices.size());
+  EXPECT_THROW(detect_slices(bad), std::invalid_argument);
   EXPECT_FALSE(detect_slices(io::Surface{}).found);
 }
 

@@ -22,6 +22,7 @@
 #include <Eigen/Core>
 
 #include "io/errors.hpp"
+#include "io/surface.hpp"
 
 namespace phrenic::test {
 
@@ -184,6 +185,44 @@ inline double oracle_volume_about(const std::vector<Eigen::Vector3d>& x,
              a[2] * (b[0] * c[1] - b[1] * c[0]);
   }
   return double(six_v / 6);
+}
+
+// ---- meshes --------------------------------------------------------------------------------
+
+// A height-field mesh over the ellipse (x/a)² + (y/b)² ≤ 1 whose rim lies on the ellipse: rings
+// k = 0 … K around `centre` (inside the ellipse), ring k of 6k vertices (one at k = 0) at
+// centre (1 − k/K) + (k/K)(a cos θ, b sin θ), θ = 2πj/6k + phase, each at z = height(x, y).
+// Two meshes of the same surface with other centres share no vertex (with the same centre, only
+// that one).
+inline io::Surface ring_mesh(int K, double a, double b, double phase, const Eigen::Vector2d& centre,
+                             const std::function<double(double, double)>& height) {
+  EXPECT_GE(K, 1);
+  io::Surface s;
+  if (K < 1) return s;
+  std::vector<int> first(K + 1);
+  for (int k = 0; k <= K; ++k) {
+    first[k] = int(s.vertices.size());
+    const int n = std::max(1, 6 * k);
+    const double r = double(k) / K;
+    for (int j = 0; j < n; ++j) {
+      const double angle = 2 * M_PI * j / n + phase;
+      const double x = centre.x() * (1 - r) + r * a * std::cos(angle), y = centre.y() * (1 - r) + r * b * std::sin(angle);
+      s.vertices.emplace_back(x, y, height(x, y));
+    }
+  }
+  for (int j = 0; j < 6; ++j) s.triangles.push_back({0, 1 + j, 1 + (j + 1) % 6});
+  // between rings k − 1 and k: walk both by angle, advancing the one whose next vertex comes first
+  for (int k = 2; k <= K; ++k) {
+    const int inner = 6 * (k - 1), outer = 6 * k;
+    for (int i = 0, j = 0; i < inner || j < outer;) {
+      const int p = first[k - 1] + i % inner, q = first[k] + j % outer;
+      if (i == inner || (j < outer && double(j + 1) / outer <= double(i + 1) / inner))
+        s.triangles.push_back({p, q, first[k] + (++j) % outer});
+      else
+        s.triangles.push_back({p, q, first[k - 1] + (++i) % inner});
+    }
+  }
+  return s;
 }
 
 }  // namespace phrenic::test
