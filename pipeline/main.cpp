@@ -240,7 +240,7 @@ std::string slice_summary(const pipeline::RegisterResult& r) {
   if (!stack.found) return "";
   std::ostringstream line;
   line << "register: target: a stack of " << stack.spacing_mm << " mm slices along (" << stack.direction.transpose() << "), "
-       << stack.levels.size() << " terraces (" << 100 * stack.terrace_share << " % of the area); matched through "
+       << stack.levels.size() << " terraces (" << std::round(1000 * stack.terrace_share) / 10 << " % of its footprint); matched through "
        << r.nonrigid.contour_pairs << " of " << r.nonrigid.contour_points << " contour points (rms " << r.nonrigid.contour_rms_mm
        << " mm) and " << r.nonrigid.rim_crossing_pairs << " of " << stack.rim_crossings.size() << " rim crossings\n";
   return line.str();
