@@ -9,8 +9,8 @@
 // boundaries). detect_slices() finds the stack and cuts its risers with those mid-planes; the
 // elastic stage then matches the moving surface to these contours (nonrigid.hpp).
 //
-// Detection: the triangles whose normal lies within flat_angle_deg of the direction most of the
-// area faces are terraces; they must cover at least min_terrace_share of the surface's footprint
+// Detection: the triangles whose normal lies within flat_angle_deg of a candidate direction
+// (below) are terraces; they must cover at least min_terrace_share of the surface's footprint
 // along that direction (its area seen along it: the risers hardly count there), sit at
 // min_levels or more distinct heights along that direction, and those heights must be spaced by
 // multiples of one spacing (within spacing_tolerance of it). Heights holding under 0.2 % of the
@@ -23,7 +23,7 @@
 // The contours are cut at the planes between slices: halfway between the levels of the regular
 // grid the terraces sit on, from the lowest level to the highest (none above the top terrace or
 // below the bottom one). ContourPoint::normal is the riser triangle's, oriented as the surface's
-// triangles are.
+// triangles are. The rim crossings are the surface's boundary edges cut by the same planes.
 #pragma once
 #include <Eigen/Core>
 #include <string>
