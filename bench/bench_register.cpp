@@ -130,12 +130,13 @@ Run run(int n, int m, int threads, bool stairs = false, bool as_surface = false)
   return out;
 }
 
-void print_row(const Run& r, const Run* base) {
+// One table row; `more`: further cells, each ending in "|".
+void print_row(const Run& r, const Run* base, const std::string& more = "") {
   const auto& t = r.timings;
   std::printf("| %6d | %7d | %6.3f | %6.3f | %6.3f | %6.3f | %6.3f | %6.3f | %6.3f |", r.template_vertices, r.target_triangles,
               t.target_query_s, t.rigid_s, t.nonrigid_s, t.carry_s, t.residuals_s, t.quality_s, t.total_s);
   if (base) std::printf(" %5.1f |", t.total_s / base->timings.total_s);
-  std::printf(" %5.2f | %s |\n", r.rms, r.ok ? "ok" : "rejected");
+  std::printf(" %5.2f | %s |%s\n", r.rms, r.ok ? "ok" : "rejected", more.c_str());
 }
 
 }  // namespace
@@ -176,12 +177,12 @@ int main(int argc, char** argv) {
   std::printf("| template vertices | target triangles | target query | rigid | non-rigid | carry | residuals | quality | total | rms | | contour points | non-rigid × as a surface |\n");
   std::printf("|---|---|---|---|---|---|---|---|---|---|---|---|---|\n");
   for (int m : quick ? std::vector<int>{100000} : std::vector<int>{25000, 100000, 400000}) {
-    const Run contours = run(10000, m, threads, true), surface = run(10000, m, threads, true, true);
-    std::printf("| %6d | %7d | %6.3f | %6.3f | %6.3f | %6.3f | %6.3f | %6.3f | %6.3f | %5.2f | %s | %6d | %5.2f |\n",
-                contours.template_vertices, contours.target_triangles, contours.timings.target_query_s, contours.timings.rigid_s,
-                contours.timings.nonrigid_s, contours.timings.carry_s, contours.timings.residuals_s, contours.timings.quality_s,
-                contours.timings.total_s, contours.rms, contours.ok && surface.ok ? "ok" : "rejected", contours.contour_points,
-                contours.timings.nonrigid_s / surface.timings.nonrigid_s);
+    Run contours = run(10000, m, threads, true);
+    const Run surface = run(10000, m, threads, true, true);
+    contours.ok = contours.ok && surface.ok;
+    char more[64];
+    std::snprintf(more, sizeof more, " %6d | %5.2f |", contours.contour_points, contours.timings.nonrigid_s / surface.timings.nonrigid_s);
+    print_row(contours, nullptr, more);
     std::fflush(stdout);
   }
   return 0;

@@ -339,25 +339,15 @@ struct TargetRim {
 };
 
 TargetRim target_rim(const io::Surface& target) {
-  const std::vector<Vector3d>& x = target.vertices;
-  std::vector<std::array<int, 3>> edges;   // (low, high, triangle)
-  for (std::size_t t = 0; t < target.triangles.size(); ++t)
-    for (int k = 0; k < 3; ++k) {
-      const int a = target.triangles[t][k], b = target.triangles[t][(k + 1) % 3];
-      if (a != b) edges.push_back({std::min(a, b), std::max(a, b), int(t)});
-    }
-  std::sort(edges.begin(), edges.end());
   TargetRim rim;
-  const auto same = [&](std::size_t i, std::size_t j) { return edges[i][0] == edges[j][0] && edges[i][1] == edges[j][1]; };
-  for (std::size_t k = 0; k < edges.size(); ++k)
-    if ((k == 0 || !same(k - 1, k)) && (k + 1 == edges.size() || !same(k + 1, k))) {
-      const int segment = int(rim.segments.size());
-      rim.segments.push_back({x[edges[k][0]], x[edges[k][1]]});
-      rim.ends.push_back({edges[k][0], edges[k][1]});
-      rim.triangle.push_back(edges[k][2]);
-      rim.segments_at[edges[k][0]].push_back(segment);
-      rim.segments_at[edges[k][1]].push_back(segment);
-    }
+  for (const auto& [a, b, triangle] : boundary_edges(target)) {
+    const int segment = int(rim.segments.size());
+    rim.segments.push_back({target.vertices[a], target.vertices[b]});
+    rim.ends.push_back({a, b});
+    rim.triangle.push_back(triangle);
+    rim.segments_at[a].push_back(segment);
+    rim.segments_at[b].push_back(segment);
+  }
   return rim;
 }
 
@@ -634,14 +624,14 @@ std::vector<GlobalPair> global_pairs(const Moving& m, const Correspondences& c, 
   std::vector<GlobalPair> pairs;
   for (std::size_t i = 0; i < c.w.size(); ++i)
     if (c.w[i] > 0 && (!c.tangent[i].isZero(0) || c.distance[i] <= surface_below)) pairs.push_back({m.v[i], c.u[i], pair_metric(c, i)});
+  // the pair's point on the moving surface, at rest
+  const auto rest = [&](const ContourPair& p) {
+    return Vector4d(p.bary[0] * m.v[p.corner[0]] + p.bary[1] * m.v[p.corner[1]] + p.bary[2] * m.v[p.corner[2]]);
+  };
   for (const ContourPair& p : contours)
-    if (p.distance <= contour_below) {
-      const Vector4d v = p.bary[0] * m.v[p.corner[0]] + p.bary[1] * m.v[p.corner[1]] + p.bary[2] * m.v[p.corner[2]];
-      pairs.push_back({v, p.u, p.w * p.normal * p.normal.transpose()});
-    }
+    if (p.distance <= contour_below) pairs.push_back({rest(p), p.u, p.w * p.normal * p.normal.transpose()});
   for (const ContourPair& p : crossings)
-    pairs.push_back({p.bary[0] * m.v[p.corner[0]] + p.bary[1] * m.v[p.corner[1]], p.u,
-                     crossing_weight * p.w * (Eigen::Matrix3d::Identity() - p.tangent * p.tangent.transpose())});
+    pairs.push_back({rest(p), p.u, crossing_weight * p.w * (Eigen::Matrix3d::Identity() - p.tangent * p.tangent.transpose())});
   return pairs;
 }
 

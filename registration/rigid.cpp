@@ -366,6 +366,21 @@ bool consistently_oriented(const io::Surface& s) {
   return std::adjacent_find(directed.begin(), directed.end()) == directed.end();
 }
 
+std::vector<std::array<int, 3>> boundary_edges(const io::Surface& surface) {
+  std::vector<std::array<int, 3>> edges;   // (low, high, triangle)
+  for (std::size_t t = 0; t < surface.triangles.size(); ++t)
+    for (int k = 0; k < 3; ++k) {
+      const int a = surface.triangles[t][k], b = surface.triangles[t][(k + 1) % 3];
+      if (a != b) edges.push_back({std::min(a, b), std::max(a, b), int(t)});
+    }
+  std::sort(edges.begin(), edges.end());
+  const auto same = [&](std::size_t i, std::size_t j) { return edges[i][0] == edges[j][0] && edges[i][1] == edges[j][1]; };
+  std::vector<std::array<int, 3>> once;
+  for (std::size_t k = 0; k < edges.size(); ++k)
+    if ((k == 0 || !same(k - 1, k)) && (k + 1 == edges.size() || !same(k + 1, k))) once.push_back(edges[k]);
+  return once;
+}
+
 std::vector<Eigen::Vector3d> vertex_normals(const io::Surface& surface) {
   std::vector<V3> normals(surface.vertices.size(), V3::Zero());
   for (int t = 0; t < int(surface.triangles.size()); ++t) {

@@ -30,6 +30,7 @@
 // area, collinear or coplanar vertices) or too few correspondences (no overlap) give ok = false
 // with a message.
 #pragma once
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
@@ -91,6 +92,10 @@ class TargetNormals {
   bool smooth_;
   std::vector<Eigen::Vector3d> face_, vertex_;
 };
+
+// The boundary of a surface: its edges of exactly one triangle, as (low vertex, high vertex, that
+// triangle), sorted (degenerate edges, a → a, are not edges).
+std::vector<std::array<int, 3>> boundary_edges(const io::Surface& surface);
 
 // Area-weighted unit vertex normals of a surface (zero for a vertex of no triangle of positive area).
 std::vector<Eigen::Vector3d> vertex_normals(const io::Surface& surface);

@@ -7,6 +7,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "registration/rigid.hpp"
+
 namespace phrenic::registration {
 namespace {
 
@@ -65,7 +67,7 @@ std::vector<int> terraces_along(const std::vector<Face>& faces, const Vector3d& 
   return flat;
 }
 
-// Heights (area, height) merged where consecutive ones lie within `tolerance`: the
+// Heights (height, area) merged where consecutive ones lie within `tolerance`: the
 // area-weighted height and the area of each group, ascending.
 std::vector<std::pair<double, double>> group_heights(std::vector<std::pair<double, double>> by_height, double tolerance) {
   std::sort(by_height.begin(), by_height.end());
@@ -84,6 +86,11 @@ std::vector<std::pair<double, double>> group_heights(std::vector<std::pair<doubl
   return groups;
 }
 
+// The planes first + j spacing (0 <= j < planes) that heights from lo to hi may cross: [j0, j1].
+std::pair<int, int> planes_between(double lo, double hi, double first, double spacing, int planes) {
+  return {std::max(0, int(std::ceil((lo - first) / spacing))), std::min(planes - 1, int(std::floor((hi - first) / spacing)))};
+}
+
 // Where triangle (a, b, c), with heights h above a plane, crosses it: false when it does not.
 bool cut(const std::array<Vector3d, 3>& x, const std::array<double, 3>& h, Vector3d& from, Vector3d& to) {
   Vector3d ends[2];
@@ -99,10 +106,10 @@ bool cut(const std::array<Vector3d, 3>& x, const std::array<double, 3>& h, Vecto
   return true;
 }
 
-// The stack along (about) d: its terraces, levels, spacing, contours and rim crossings, or
-// found = false and why not.
-SliceStack stack_along(const io::Surface& surface, const std::vector<Face>& faces, Vector3d d,
-                       const SliceOptions& o) {
+// The stack along (about) d: its terraces, levels, spacing, contours and rim crossings (on
+// `boundary`, the surface's boundary edges), or found = false and why not.
+SliceStack stack_along(const io::Surface& surface, const std::vector<Face>& faces, const std::vector<std::array<int, 3>>& boundary,
+                       Vector3d d, const SliceOptions& o) {
   SliceStack stack;
   const auto not_found = [&](const std::string& why) {
     stack.found = false;
@@ -192,8 +199,7 @@ SliceStack stack_along(const io::Surface& surface, const std::vector<Face>& face
     const std::array<Vector3d, 3> x = {surface.vertices[surface.triangles[t][0]], surface.vertices[surface.triangles[t][1]],
                                        surface.vertices[surface.triangles[t][2]]};
     const double lo = std::min({d.dot(x[0]), d.dot(x[1]), d.dot(x[2])}), hi = std::max({d.dot(x[0]), d.dot(x[1]), d.dot(x[2])});
-    const int j0 = std::max(0, int(std::ceil((lo - first) / stack.spacing_mm)));
-    const int j1 = std::min(planes - 1, int(std::floor((hi - first) / stack.spacing_mm)));
+    const auto [j0, j1] = planes_between(lo, hi, first, stack.spacing_mm, planes);
     for (int j = j0; j <= j1; ++j) {
       const double plane = first + j * stack.spacing_mm;
       Vector3d from, to;
@@ -207,18 +213,10 @@ SliceStack stack_along(const io::Surface& surface, const std::vector<Face>& face
   }
   if (stack.contour.empty()) return not_found("no riser crosses the planes between the terraces");
   // The rim crossings: every boundary edge cut by the same planes.
-  std::map<std::pair<int, int>, int> uses;
-  for (const auto& t : surface.triangles)
-    for (int k = 0; k < 3; ++k) {
-      const int a = t[k], b = t[(k + 1) % 3];
-      if (a != b) ++uses[{std::min(a, b), std::max(a, b)}];
-    }
-  for (const auto& [edge, n] : uses) {
-    if (n != 1) continue;
-    const Vector3d &a = surface.vertices[edge.first], &b = surface.vertices[edge.second];
+  for (const auto& edge : boundary) {
+    const Vector3d &a = surface.vertices[edge[0]], &b = surface.vertices[edge[1]];
     const double ha = d.dot(a), hb = d.dot(b);
-    const int j0 = std::max(0, int(std::ceil((std::min(ha, hb) - first) / stack.spacing_mm)));
-    const int j1 = std::min(planes - 1, int(std::floor((std::max(ha, hb) - first) / stack.spacing_mm)));
+    const auto [j0, j1] = planes_between(std::min(ha, hb), std::max(ha, hb), first, stack.spacing_mm, planes);
     for (int j = j0; j <= j1; ++j) {
       const double plane = first + j * stack.spacing_mm;
       if ((ha < plane) != (hb < plane)) stack.rim_crossings.push_back(a + (b - a) * ((plane - ha) / (hb - ha)));
@@ -259,9 +257,10 @@ SliceStack detect_slices(const io::Surface& surface, const SliceOptions& o) {
     if (std::all_of(candidates.begin(), candidates.end(), [&](const Vector3d& c) { return std::abs(c.dot(n)) < std::cos(10 * M_PI / 180); }))
       candidates.push_back(n);
   }
-  SliceStack best = stack_along(surface, faces, candidates.front(), o);
+  const std::vector<std::array<int, 3>> boundary = boundary_edges(surface);
+  SliceStack best = stack_along(surface, faces, boundary, candidates.front(), o);
   for (std::size_t k = 1; k < candidates.size(); ++k) {
-    SliceStack other = stack_along(surface, faces, candidates[k], o);
+    SliceStack other = stack_along(surface, faces, boundary, candidates[k], o);
     if (other.found && (!best.found || other.spacing_mm > best.spacing_mm)) best = std::move(other);
   }
   return best;
