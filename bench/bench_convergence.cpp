@@ -4,7 +4,8 @@
 // and the observed order of convergence. Timings are also given as ratios to refine 0's.
 //
 // usage: bench_convergence [SAMPLES_DIR] [--max-refine N] [--only healthy|hemiparalysis]
-//                          [--full-run N]   (also runs refine N over the whole 4.5 s cycle)
+//                          [--full-run N [--until S]]   (also runs refine N over the whole
+//                          4.5 s cycle, or to S seconds; progress on stderr)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -70,7 +71,7 @@ io::Surface diaphragm_surface(const pipeline::LoadedScene& scene, const std::vec
   return s;
 }
 
-Level run_level(const fs::path& samples, const std::string& name, int refine, double until) {
+Level run_level(const fs::path& samples, const std::string& name, int refine, double until, bool progress = false) {
   Level l;
   l.refine = refine;
   const auto scene = sample_at(samples, name, refine);
@@ -93,6 +94,9 @@ Level run_level(const fs::path& samples, const std::string& name, int refine, do
       l.error = status.message;
       break;
     }
+    if (progress && (k + 1) % 100 == 0)
+      std::fprintf(stderr, "  t = %.3f s, %.0f s elapsed\n", s.t,
+                   std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     if (k + 1 == inspiration) {
       l.measures = sim::sample(m, s, base).measures;
       l.diaphragm = diaphragm_surface(scene, s.x);
@@ -167,22 +171,25 @@ void study(const fs::path& samples, const std::string& name, int max_refine) {
 int main(int argc, char** argv) {
   fs::path samples = PHRENIC_SAMPLES;
   int max_refine = 4, full_run = -1;
+  double until = 4.5;
   std::vector<std::string> names = {"healthy", "hemiparalysis"};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--max-refine" && i + 1 < argc) max_refine = std::atoi(argv[++i]);
     else if (a == "--full-run" && i + 1 < argc) full_run = std::atoi(argv[++i]);
     else if (a == "--only" && i + 1 < argc) names = {argv[++i]};
+    else if (a == "--until" && i + 1 < argc) until = std::atof(argv[++i]);
     else samples = a;
   }
   for (const auto& name : names) study(samples, name, max_refine);
   if (full_run >= 0) {
-    std::fprintf(stderr, "bench_convergence: healthy, refine %d, the whole cycle\n", full_run);
-    const Level l = run_level(samples, "healthy", full_run, 4.5);
-    std::printf("\n# healthy, refine %d, the whole 4.5 s cycle: %d particles (%d moving), %s, %s%s; compile %.1f s, run %.1f s; "
-                "end of inspiration dV %.1f ml, dH %.2f mm\n",
-                full_run, l.particles, l.moving, l.integrator.c_str(), l.ok ? "ran to completion" : "FAILED: ",
-                l.ok ? "" : l.error.c_str(), l.compile_s, l.run_s, l.measures.delta_V_ml, l.measures.delta_H_mm);
+    std::fprintf(stderr, "bench_convergence: healthy, refine %d, to t = %g s\n", full_run, until);
+    const Level l = run_level(samples, "healthy", full_run, until, true);
+    std::printf("\n# healthy, refine %d, to t = %g s: %d particles (%d moving), %s, %s%s; compile %.1f s, run %.1f s; "
+                "newton %.2f and cg %.2f per step; end of inspiration dV %.1f ml, dL %.2f, dH %.2f, dR %.2f mm\n",
+                full_run, until, l.particles, l.moving, l.integrator.c_str(), l.ok ? "ran to completion" : "FAILED: ",
+                l.ok ? "" : l.error.c_str(), l.compile_s, l.run_s, l.newton, l.solver, l.measures.delta_V_ml,
+                l.measures.delta_L_mm, l.measures.delta_H_mm, l.measures.delta_R_mm);
   }
   return 0;
 }

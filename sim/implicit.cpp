@@ -19,6 +19,8 @@ struct ImplicitSolver {
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<float>> factor;
   std::vector<std::array<int, 3>> slot;     // particle → rows of its free axes, −1 elsewhere
   std::vector<int> unknowns;                // moving particles with a free axis
+  std::vector<int> constrained;             // the constrained volumes (indices into Model::volumes)
+  double lightest = 0;                      // the lightest unknown particle's mass
   mutable Eigen::VectorXf rhs;
 
   // z = P⁻¹ r on the free axes (z is zero elsewhere).
@@ -38,6 +40,7 @@ constexpr int kMaxNewton = 12;
 constexpr int kMaxConjugateGradient = 200;
 constexpr double kNewtonTolerance = 1e-6;    // velocity update × h, relative to the model's size
 constexpr double kSolverTolerance = 1e-3;     // each Newton system, relative (preconditioned norm)
+constexpr double kSolverFloor = 0.1;          // ... or until what is left would move a velocity by < 0.1 Newton tolerance
 constexpr double kDifference = 1e-7;         // the forward difference's step, relative to the model's size
 
 // The rows of ∂(P − P_minE)/∂x at rest for one shape-memory particle: the 3×3 blocks B_u of
@@ -137,10 +140,16 @@ std::shared_ptr<const ImplicitSolver> build_implicit_solver(const Model& m, doub
   for (int p : m.active) {
     if (unknown_axes(m, p).isZero()) continue;
     solver->unknowns.push_back(p);
+    solver->lightest = solver->unknowns.size() == 1 ? m.mass[p] : std::min(solver->lightest, m.mass[p]);
     for (int a = 0; a < 3; ++a)
       if (m.free_axes[p][a] != 0) solver->slot[p][a] = rows++;
   }
   solver->rhs.resize(rows);
+  for (size_t i = 0; i < m.volumes.size(); ++i)   // those that an unknown can change
+    if (m.volumes[i].constrained &&
+        std::any_of(m.volumes[i].particles.begin(), m.volumes[i].particles.end(),
+                    [&](int p) { return !unknown_axes(m, p).isZero(); }))
+      solver->constrained.push_back(int(i));
   if (rows == 0) return solver;
   const auto A = preconditioner_matrix(m, h, solver->slot, rows);
   solver->factor.compute(A.cast<float>());
@@ -153,7 +162,9 @@ std::shared_ptr<const ImplicitSolver> build_implicit_solver(const Model& m, doub
 bool implicit_substep(const Model& m, State& s, double h, std::string& why) {
   const ImplicitSolver& solver = *m.implicit;
   const std::vector<int>& on = solver.unknowns;
-  if (s.work.size() < 10) s.work.assign(10, std::vector<Vec3>(m.n, Vec3::Zero()));
+  const std::vector<int>& held_volumes = solver.constrained;
+  const size_t k = held_volumes.size();
+  if (s.work.size() < 11 + 2 * k) s.work.assign(11 + 2 * k, std::vector<Vec3>(m.n, Vec3::Zero()));
   auto& x0 = s.work[0];
   auto& v0 = s.work[1];
   auto& force = s.work[2];
@@ -164,6 +175,21 @@ bool implicit_substep(const Model& m, State& s, double h, std::string& why) {
   auto& jdir = s.work[7];
   auto& moved = s.work[8];
   auto& v_before = s.work[9];   // the velocities the substep before started from
+  auto& particular = s.work[10];
+  // constrained volumes: their gradients G (on the unknowns) and P⁻¹G
+  auto gradient = [&](size_t i) -> std::vector<Vec3>& { return s.work[11 + i]; };
+  auto preconditioned = [&](size_t i) -> std::vector<Vec3>& { return s.work[11 + k + i]; };
+  Eigen::MatrixXd schur(k, k);
+  Eigen::VectorXd error(k);
+  // z − P⁻¹G S⁻¹ Gᵀz: keeps the conjugate-gradient iterates on the linearised volumes
+  auto project = [&](std::vector<Vec3>& z) {
+    if (k == 0) return;
+    Eigen::VectorXd along(k);
+    for (size_t i = 0; i < k; ++i) along[i] = dot(gradient(i), z, on);
+    const Eigen::VectorXd c = schur.ldlt().solve(along);
+    for (size_t i = 0; i < k; ++i)
+      for (int p : on) z[p] -= c[i] * preconditioned(i)[p];
+  };
   const double t1 = s.t + h, ch = 1 + m.integrator.damping * h;
   for (int p : m.active) {
     x0[p] = s.x[p];
@@ -194,16 +220,47 @@ bool implicit_substep(const Model& m, State& s, double h, std::string& why) {
     place(s.v, s.x);
     total_forces(m, s.x, t1, force);
     for (int p : on) r[p] = (m.mass[p] * (ch * s.v[p] - v0[p]) - h * force[p]).cwiseProduct(unknown_axes(m, p));
-    // conjugate gradients on J δ = −r, preconditioned
     for (int p : on) {
       delta[p].setZero();
       r[p] = -r[p];
     }
+    // constrained volumes: δ = δₚ + δₕ, δₚ = P⁻¹G S⁻¹ e (S = GᵀP⁻¹G) meeting the linearised volumes
+    // h Gᵀδ = V_target − V(x), δₕ in the null space of Gᵀ (projected conjugate gradients)
+    if (k > 0) {
+      for (size_t i = 0; i < k; ++i) {
+        const Model::Volume& vol = m.volumes[held_volumes[i]];
+        auto& g = gradient(i);
+        for (int p : vol.particles) g[p].setZero();
+        add_volume_gradient(m, vol, s.x, 1.0, g);
+        for (int p : on) g[p] = g[p].cwiseProduct(unknown_axes(m, p));
+        solver.apply(g, preconditioned(i));
+        error[i] = (vol.rest * (vol.rest_scale ? vol.rest_scale->at(t1) : 1.0) - volume_of(m, vol, s.x)) / h;
+      }
+      for (size_t i = 0; i < k; ++i)
+        for (size_t j = 0; j < k; ++j) schur(i, j) = dot(gradient(i), preconditioned(j), on);
+      const Eigen::VectorXd c = schur.ldlt().solve(error);
+      for (int p : on) {
+        particular[p].setZero();
+        for (size_t i = 0; i < k; ++i) particular[p] += c[i] * preconditioned(i)[p];
+        dir[p] = particular[p];
+      }
+      apply_jacobian();
+      for (int p : on) {
+        delta[p] = particular[p];
+        r[p] -= jdir[p];
+      }
+    }
+    // conjugate gradients on J δₕ = −r, preconditioned
     solver.apply(r, z);
+    project(z);
     for (int p : on) dir[p] = z[p];
     double rz = dot(r, z, on);
     const double rz0 = rz;
-    for (int it = 0; it < kMaxConjugateGradient && rz > kSolverTolerance * kSolverTolerance * rz0; ++it) {
+    bool stepped = false;
+    // What is left of δ, e = J⁻¹r, has eᵀJe ≈ rᵀP⁻¹r = rz and |eᵢ|² ≤ eᵀJe / mᵢ: CG stops once the
+    // lightest particle's share is a tenth of the Newton tolerance, or at the relative tolerance.
+    const double floor = solver.lightest * std::pow(kSolverFloor * tolerance, 2);
+    for (int it = 0; it < kMaxConjugateGradient && rz > std::max(kSolverTolerance * kSolverTolerance * rz0, floor); ++it) {
       ++s.solver_iterations;
       apply_jacobian();
       const double curvature = dot(dir, jdir, on);
@@ -211,17 +268,19 @@ bool implicit_substep(const Model& m, State& s, double h, std::string& why) {
       const double alpha = rz / curvature;
       for (int p : on) {
         delta[p] += alpha * dir[p];
+        stepped = true;
         r[p] -= alpha * jdir[p];
       }
       solver.apply(r, z);
+      project(z);
       const double next = dot(r, z, on);
       const double beta = next / rz;
       rz = next;
       for (int p : on) dir[p] = z[p] + beta * dir[p];
     }
     ++s.newton_iterations;
-    if (max_norm(delta, on) == 0 && rz0 > 0) {
-      for (int p : on) delta[p] = z[p];   // the first direction had no positive curvature
+    if (!stepped && rz0 > 0) {
+      for (int p : on) delta[p] += z[p];   // the first direction had no positive curvature
     }
     for (int p : on) s.v[p] += delta[p];
     const double previous = last;

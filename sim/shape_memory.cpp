@@ -53,9 +53,9 @@ void frame_reactions(const Vec3* const* q, int m, int ref, const LocalFrame& f, 
   const Vec3 d_area = (d_n - f.n * f.n.dot(d_n)) / f.area_norm;
   // G = ΣQ/m is reached directly and through r = Q_ref − G
   const Vec3 through_centre = (w - d_r) / m;
-  for (int j = 0; j < m; ++j) {
-    const Vec3& next = *q[(j + 1) % m];
-    const Vec3& prev = *q[(j + m - 1) % m];
+  for (int j = 0; j < m; ++j) {   // neighbours j − 1 and j + 1, around the ring (no modulo: it is a division)
+    const Vec3& next = *q[j + 1 == m ? 0 : j + 1];
+    const Vec3& prev = *q[j == 0 ? m - 1 : j - 1];
     reaction[j] = -(through_centre + (next - prev).cross(d_area));
   }
   reaction[ref] -= d_r;
