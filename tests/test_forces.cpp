@@ -15,6 +15,7 @@
 #include "pipeline/scene.hpp"
 #include "sim/geometry.hpp"
 #include "sim/model.hpp"
+#include "sim/monitors.hpp"
 #include "sim/shape_memory.hpp"
 #include "sim/step.hpp"
 #include "sim/volume.hpp"
@@ -36,6 +37,7 @@ void scale_stiffness(SceneSpec& spec, double factor) {
   for (auto& m : spec.materials) {
     m.k_elasticity *= factor;
     if (m.bending_rigidity) *m.bending_rigidity *= factor;
+    if (m.membrane_modulus) *m.membrane_modulus *= factor;
   }
   if (spec.fibres) {
     spec.fibres->k_muscle *= factor;
@@ -512,8 +514,8 @@ TEST(ForcesShapeMemory, DegenerateNeighbourhoodAtRunTimeGivesFiniteForces) {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Stability: stiff parameters, large steps, extreme activation either run correctly or stop with
-// a clear error.
+// Stability: stiff parameters, large steps and a step activation run to completion with both
+// integrators and agree with a fine reference; what cannot be integrated is refused, saying why.
 
 double worst_volume_error(const Model& model, const std::vector<Vec3>& x) {
   double worst = 0;
@@ -522,43 +524,91 @@ double worst_volume_error(const Model& model, const std::vector<Vec3>& x) {
   return worst;
 }
 
-// Compiles and runs `steps` steps, applying the verdicts above. Returns the compiled model's
-// substeps (0 when compile refused the scene).
-int run_or_refuse(const SceneSpec& spec, int steps) {
-  Model model;
-  try {
-    model = compile(spec);
-  } catch (const CompileError& e) {
-    const std::string what = e.what();
-    EXPECT_TRUE(what.find("time_step") != std::string::npos || what.find("substep") != std::string::npos ||
-                what.find("damping") != std::string::npos)
-        << "compile error does not name the time step, substeps or damping: " << what;
-    return 0;
-  }
+struct RunOutcome {
+  int substeps = 0;
+  long splits = 0;
+  double delta_V = 0;   // ml, at t_end
+};
+
+// Compiles `spec` with the integrator `type` and runs it to t_end: compile must accept it, every
+// step must succeed and every constrained volume hold to 1e-12.
+RunOutcome run_to(SceneSpec spec, IntegratorType type, double t_end) {
+  spec.integrator.type = type;
+  const Model model = compile(spec);
   State state = initial_state(model);
-  for (int i = 0; i < steps; ++i) {
+  const MeasureBaseline base = measure_baseline(model);
+  const long steps = std::lround(t_end / model.integrator.time_step);
+  for (long i = 0; i < steps; ++i) {
     const Status status = step(model, state);
-    bool finite = true;
-    for (const auto& p : state.x) finite = finite && p.allFinite();
-    EXPECT_TRUE(finite) << "non-finite positions after step " << i << ": " << status.message;
-    if (!finite) return model.substeps;
-    if (!status.ok()) {
-      // An acceptable verdict, provided it says why (the positions were checked above).
-      EXPECT_FALSE(status.message.empty()) << "a failed step must say why";
-      std::cout << "[   NOTE   ] the run stopped at step " << i << " (substeps " << model.substeps
-                << "): " << status.message << "\n";
-      return model.substeps;
-    }
+    EXPECT_TRUE(status.ok()) << "step " << i << ": " << status.message;
+    if (!status.ok()) break;
     EXPECT_LE(worst_volume_error(model, state.x), 1e-12) << "step " << i;
   }
-  return model.substeps;
+  return {model.substeps, state.splits, sample(model, state, base).measures.delta_V_ml};
 }
 
+// The stiff trunk (every stiffness ×1000, activated within 0.2 s) at the scene's 1 ms step: the
+// explicit step sub-steps it, the implicit one takes it whole, and the two ΔV agree within 1 %.
 TEST(Stability, StiffnessTimesThousand) {
   SceneSpec spec = trunk_spec();
   scale_stiffness(spec, 1000);
-  spec.activation.rise_s = 0.2;   // reach full activation within the run
-  run_or_refuse(spec, 300);
+  spec.activation.rise_s = 0.2;
+  const RunOutcome fine = run_to(spec, IntegratorType::SemiImplicitEuler, 0.2);
+  const RunOutcome implicit = run_to(spec, IntegratorType::ImplicitEuler, 0.2);
+  EXPECT_GT(fine.substeps, 100);
+  EXPECT_EQ(implicit.substeps, 1);
+  EXPECT_GT(fine.delta_V, 300);   // full activation: the healthy trunk's ~400 ml
+  EXPECT_NEAR(implicit.delta_V, fine.delta_V, 0.01 * fine.delta_V);
+}
+
+// A 0.1 s step (the inspiration in 20 steps): the explicit integrator sub-steps it, the implicit one
+// takes it whole, and both give the scene's own ΔV (at its 1 ms step) within 1 %.
+TEST(Stability, TimeStepTimesHundred) {
+  SceneSpec spec = trunk_spec();
+  const RunOutcome own = run_to(spec, IntegratorType::SemiImplicitEuler, 2.0);
+  spec.integrator.time_step *= 100;
+  const RunOutcome explicit_run = run_to(spec, IntegratorType::SemiImplicitEuler, 2.0);
+  const RunOutcome implicit = run_to(spec, IntegratorType::ImplicitEuler, 2.0);
+  EXPECT_GT(explicit_run.substeps, 100);
+  EXPECT_EQ(implicit.substeps, 1);
+  EXPECT_EQ(implicit.splits, 0);
+  EXPECT_GT(own.delta_V, 350);
+  EXPECT_NEAR(explicit_run.delta_V, own.delta_V, 0.01 * own.delta_V);
+  EXPECT_NEAR(implicit.delta_V, own.delta_V, 0.01 * own.delta_V);
+}
+
+// Full activation at once: both integrators run through the jolt and agree within 1 %.
+TEST(Stability, ActivationStep) {
+  SceneSpec spec = trunk_spec();
+  spec.activation.table = Table{{{0, 0}, {1e-6, 1}, {10, 1}}};
+  const RunOutcome explicit_run = run_to(spec, IntegratorType::SemiImplicitEuler, 0.5);
+  const RunOutcome implicit = run_to(spec, IntegratorType::ImplicitEuler, 0.5);
+  EXPECT_GT(explicit_run.delta_V, 300);
+  EXPECT_NEAR(implicit.delta_V, explicit_run.delta_V, 0.01 * explicit_run.delta_V);
+}
+
+// Every stiffness ×10⁶: the explicit step would need 23 000 substeps, and compile refuses it,
+// naming the time step and the implicit integrator; the implicit step runs it at 1 ms and gives
+// the scene's ΔV within 2 % (the unscaled parts, the abdomen's volume and the damping, keep the
+// equilibria from being exactly the same).
+TEST(Stability, StiffnessTimesMillion) {
+  SceneSpec spec = trunk_spec();
+  const RunOutcome own = run_to(spec, IntegratorType::SemiImplicitEuler, 0.5);
+  scale_stiffness(spec, 1e6);
+  spec.integrator.type = IntegratorType::SemiImplicitEuler;
+  try {
+    compile(spec);
+    ADD_FAILURE() << "compile accepted an explicit step it cannot keep stable";
+  } catch (const CompileError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("time_step"), std::string::npos) << what;
+    EXPECT_NE(what.find("implicit"), std::string::npos) << what;
+  }
+  for (IntegratorType type : {IntegratorType::ImplicitEuler, IntegratorType::Auto}) {
+    const RunOutcome stiff = run_to(spec, type, 0.5);
+    EXPECT_EQ(stiff.substeps, 1);
+    EXPECT_NEAR(stiff.delta_V, own.delta_V, 0.02 * own.delta_V);
+  }
 }
 
 TEST(Stability, SubstepsGrowWithStiffness) {
@@ -579,26 +629,6 @@ TEST(Stability, SubstepsGrowWithStiffness) {
     EXPECT_EQ(m->substeps, std::max(1, int(std::ceil(needed))));
     EXPECT_LE(m->integrator.time_step / m->substeps, m->stable_step * (1 + 1e-12));
   }
-}
-
-// A 0.1 s step (the whole 4.5 s cycle in 45 steps): the explicit integrator sub-steps it; the
-// implicit one takes it whole (halving it where Newton does not converge) and keeps the volume.
-TEST(Stability, TimeStepTimesHundred) {
-  SceneSpec spec = trunk_spec();
-  spec.integrator.time_step *= 100;
-  spec.integrator.type = IntegratorType::SemiImplicitEuler;
-  const int substeps = run_or_refuse(spec, 45);
-  if (substeps) {
-    EXPECT_GT(substeps, 1);
-  }
-  spec.integrator.type = IntegratorType::ImplicitEuler;
-  EXPECT_EQ(run_or_refuse(spec, 45), 1);
-}
-
-TEST(Stability, ActivationStep) {
-  SceneSpec spec = trunk_spec();
-  spec.activation.table = Table{{{0, 0}, {1e-6, 1}, {10, 1}}};
-  run_or_refuse(spec, 500);
 }
 
 // The rest state must be a stable equilibrium: the damped trunk, nudged by 1e-6 mm at zero
@@ -643,47 +673,32 @@ TEST_P(RestStability, TinyPerturbationDoesNotDrift) {
 
 INSTANTIATE_TEST_SUITE_P(Stability, RestStability, ::testing::Values(Reactions::Equal, Reactions::Gradient));
 
-// With every stiffness ×1000 the equilibria do not change (shape memory and fibres scale
-// together), only the time scale does: activated as the healthy trunk is, the stiff trunk's
-// particles must stay in the range the healthy trunk's reach (at most ~40 mm at full activation), with a generous ×4 margin for the lighter relative damping —
-// or the run must stop with a non-ok status that says why.
+// With every stiffness ×1000 the equilibria do not change (shape memory, membranes and fibres
+// scale together), only the time scale does: activated as the healthy trunk is, the stiff trunk
+// (the integrator compile picks) must run, and its particles stay in the range the healthy
+// trunk's reach (~40 mm at full activation), with a ×1.5 margin.
 TEST(Stability, StiffTrunkStaysInTheHealthyRange) {
   SceneSpec spec = trunk_spec();
   spec.activation.table = Table{{{0, 0}, {0.2, 1}, {10, 1}}};
-  double healthy = 0;
-  {
-    const Model model = compile(spec);
+  auto largest_displacement = [](const SceneSpec& scene, int steps) {
+    const Model model = compile(scene);
     State state = initial_state(model);
-    for (int i = 0; i < 600; ++i) {
-      ASSERT_TRUE(step(model, state).ok());
-      for (int p = 0; p < model.n; ++p) healthy = std::max(healthy, (state.x[p] - model.rest[p]).norm());
+    double worst = 0;
+    for (int i = 0; i < steps; ++i) {
+      const Status status = step(model, state);
+      EXPECT_TRUE(status.ok()) << "step " << i << ": " << status.message;
+      if (!status.ok()) break;
+      for (int p = 0; p < model.n; ++p) worst = std::max(worst, (state.x[p] - model.rest[p]).norm());
     }
-  }
-  EXPECT_GT(healthy, 10);   // the healthy trunk does move: ~40 mm
+    return worst;
+  };
+  const double healthy = largest_displacement(spec, 600);
+  EXPECT_GT(healthy, 10);
   EXPECT_LT(healthy, 100);
   scale_stiffness(spec, 1000);
-  Model model;
-  try {
-    model = compile(spec);
-  } catch (const CompileError& e) {
-    // refusing is an acceptable verdict when it says what to change
-    EXPECT_NE(std::string(e.what()).find("damping"), std::string::npos) << e.what();
-    return;
-  }
-  State state = initial_state(model);
-  double worst = 0;
-  for (int i = 0; i < 300; ++i) {
-    const Status status = step(model, state);
-    if (!status.ok()) {
-      EXPECT_FALSE(status.message.empty());
-      return;   // an acceptable verdict
-    }
-    for (int p = 0; p < model.n; ++p) worst = std::max(worst, (state.x[p] - model.rest[p]).norm());
-    if (worst > 4 * healthy) break;
-  }
-  EXPECT_LE(worst, 4 * healthy) << "mm, stiff trunk (k ×1000, " << model.substeps
-                                << " substeps) vs the healthy trunk's largest displacement " << healthy
-                                << " mm; the step reported ok at t = " << state.t << " s";
+  const double stiff = largest_displacement(spec, 300);
+  EXPECT_GT(stiff, healthy / 1.5);
+  EXPECT_LE(stiff, 1.5 * healthy);
 }
 
 TEST(Stability, RefusesWhatItCannotSubstep) {
