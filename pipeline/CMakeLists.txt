@@ -4,6 +4,7 @@ add_library(phrenic_pipeline
   mesh_stage.cpp
   pml_geometry.cpp
   register.cpp
+  sanity.cpp
   scene.cpp
   simulate.cpp
 )

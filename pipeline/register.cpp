@@ -20,9 +20,11 @@
 #include "pipeline/files.hpp"
 #include "pipeline/mesh_stage.hpp"
 #include "pipeline/pml_geometry.hpp"
+#include "pipeline/sanity.hpp"
 #include "registration/distance.hpp"
 #include "sim/geometry.hpp"
 #include "sim/model.hpp"
+#include "sim/sanity.hpp"
 
 namespace phrenic::pipeline {
 
@@ -386,25 +388,10 @@ MeshQuality measure_quality(const RegisterTemplate& t, const std::vector<Vector3
   }
   for (const auto& part : t.closed_parts) q.volumes_mm3.push_back({part.name, enclosed_volume(x, part.triangles)});
   if (self_intersections && !t.surface.triangles.empty()) {
-    io::Surface s;
-    s.vertices = x;
-    s.triangles = t.surface.triangles;
-    io::ValidateOptions options;
-    options.self_intersections = true;
-    const io::MeshReport report = io::validate(s, options);
-    q.self_intersections = report.self_intersections;
-    q.intersections_apart = 0;
-    const std::vector<Vector3d>& x0 = t.surface.vertices;
-    for (const auto& [f, g] : report.intersecting_faces) {
-      const Tri& ta = t.surface.triangles[f];
-      const Tri& tb = t.surface.triangles[g];
-      double gap = std::numeric_limits<double>::infinity(), edge = 0;   // an upper bound of the template's gap: vertex to triangle
-      for (int k = 0; k < 3; ++k) {
-        gap = std::min(gap, (x0[ta[k]] - registration::closest_point_on_triangle(x0[ta[k]], x0[tb[0]], x0[tb[1]], x0[tb[2]]).point).norm());
-        gap = std::min(gap, (x0[tb[k]] - registration::closest_point_on_triangle(x0[tb[k]], x0[ta[0]], x0[ta[1]], x0[ta[2]]).point).norm());
-        edge = std::max({edge, (x0[ta[k]] - x0[ta[(k + 1) % 3]]).norm(), (x0[tb[k]] - x0[tb[(k + 1) % 3]]).norm()});
-      }
-      q.intersections_apart += gap > edge;
+    const Crossings c = crossings(t.surface.triangles, t.surface.vertices, x);
+    q.self_intersections = int(c.pairs.size());
+    q.intersections_apart = c.apart;
+    for (const auto& [f, g] : c.pairs) {
       std::string a = t.triangle_component.empty() ? "surface" : t.triangle_component[f];
       std::string b = t.triangle_component.empty() ? "surface" : t.triangle_component[g];
       if (b < a) std::swap(a, b);
@@ -416,18 +403,7 @@ MeshQuality measure_quality(const RegisterTemplate& t, const std::vector<Vector3
 
 int flipped_triangles(const RegisterTemplate& t, const std::vector<Vector3d>& before, const std::vector<Vector3d>& after,
                       std::vector<int>* first) {
-  int count = 0;
-  for (size_t f = 0; f < t.surface.triangles.size(); ++f) {
-    const auto& tri = t.surface.triangles[f];
-    const Vector3d n0 = (before[tri[1]] - before[tri[0]]).cross(before[tri[2]] - before[tri[0]]);
-    if (!(n0.norm() > 0)) continue;
-    const Vector3d n1 = (after[tri[1]] - after[tri[0]]).cross(after[tri[2]] - after[tri[0]]);
-    if (!(n0.dot(n1) > 0)) {
-      ++count;
-      if (first && first->size() < 10) first->push_back(int(f));
-    }
-  }
-  return count;
+  return sim::flipped_triangles(t.surface.triangles, before, after, first);
 }
 
 namespace {

@@ -12,6 +12,8 @@
 
 #include "io/vtk.hpp"
 #include "pipeline/files.hpp"
+#include "pipeline/sanity.hpp"
+#include "sim/sanity.hpp"
 #include "sim/volume.hpp"
 
 namespace phrenic::pipeline {
@@ -227,6 +229,27 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
     if (k == ei_step) write_frame("end_inspiration.vtp");
   };
 
+  // Physically sane, not only finite: no triangle turned over, no volume collapsed (at every monitor
+  // row), no face through another that was apart at rest (at the end of inspiration and the end).
+  auto sane = [&](long k) -> sim::Status {
+    const bool row = k % m.output.monitor_every == 0 || k == steps || k == ei_step;
+    if (!row) return {};
+    if (sim::Status s = sim::check_sane(m, state); !s.ok()) return s;
+    if (k != ei_step && k != steps) return {};
+    const Crossings c = crossings(m.surface, m.rest, state.x);
+    if (c.apart == 0) return {};
+    std::ostringstream out;
+    out << c.apart << " pair(s) of surface triangles pass through each other at t = " << state.t
+        << " s that were apart at rest (the first, as particle ids:";
+    for (const auto& [f, g] : c.first_apart) {
+      const auto &a = m.surface[f], &b = m.surface[g];
+      out << " (" << m.ids[a[0]] << ", " << m.ids[a[1]] << ", " << m.ids[a[2]] << ")×(" << m.ids[b[0]] << ", " << m.ids[b[1]]
+          << ", " << m.ids[b[2]] << ")";
+    }
+    out << ")";
+    return {sim::Status::Code::Unphysical, out.str()};
+  };
+
   record(0);
   double wall = 0;
   long k = 0;
@@ -236,6 +259,8 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
     result.status = sim::step(m, state);
     wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ++k;
+    if (!result.status.ok()) break;
+    result.status = sane(k);
     if (!result.status.ok()) break;
     track_volumes();
     record(k);

@@ -12,6 +12,7 @@ add_library(phrenic_sim
   implicit.cpp
   stability.cpp
   monitors.cpp
+  sanity.cpp
 )
 target_include_directories(phrenic_sim PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(phrenic_sim PUBLIC Eigen3::Eigen)

@@ -6,9 +6,9 @@
 namespace phrenic::sim {
 
 // What a step reports. The step never throws: it detects non-finite values, divergence and
-// failed volume projections, stops, and says why.
+// failed volume projections, stops, and says why. (Unphysical comes from check_sane, sim/sanity.hpp.)
 struct Status {
-  enum class Code { Ok, NonFinite, Diverged, VolumeFailed, SolverFailed } code = Code::Ok;
+  enum class Code { Ok, NonFinite, Diverged, VolumeFailed, SolverFailed, Unphysical } code = Code::Ok;
   std::string message;
   bool ok() const { return code == Code::Ok; }
 };

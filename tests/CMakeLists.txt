@@ -19,6 +19,7 @@ add_executable(phrenic_tests
   test_nonrigid.cpp
   test_slices.cpp
   test_register.cpp
+  test_sanity.cpp
 )
 target_link_libraries(phrenic_tests PRIVATE phrenic_pipeline GTest::gtest_main yaml-cpp)
 target_compile_definitions(phrenic_tests PRIVATE

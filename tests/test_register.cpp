@@ -733,9 +733,13 @@ CliRun cli(const std::string& args, const fs::path& dir) {
   return r;
 }
 
+// What simulating a registered scene must give: a sane run, or a fold that simulate reports.
+enum class Simulated { Sane, Folds };
+
 // Registers the trunk onto `target`, then simulates the registered scene; prints the numbers.
 nlohmann::json trunk_onto(const std::string& name, const std::string& target_args,
-                          const std::string& template_path = samples("trunk-paper.yaml")) {
+                          const std::string& template_path = samples("trunk-paper.yaml"),
+                          Simulated expected = Simulated::Sane) {
   const fs::path dir = fresh_dir("phrenic-register-" + name);
   const fs::path out = dir / "out";
   const CliRun reg = cli("register --template " + template_path + " " + target_args + " --out " + out.string(), dir);
@@ -750,9 +754,15 @@ nlohmann::json trunk_onto(const std::string& name, const std::string& target_arg
   for (const char* key : {"predicted_to_reference", "reference_to_predicted"})
     EXPECT_TRUE(j["residuals"][key]["area_weighted"]["rms"].is_number()) << key;
   const CliRun sim = cli("simulate " + (out / "registered.yaml").string() + " --no-frames --quiet --out " + (dir / "sim").string(), dir);
-  EXPECT_EQ(sim.status, 0) << sim.err;
   const nlohmann::json summary = read_json(dir / "sim" / "summary.json");
-  EXPECT_TRUE(summary["stable"].get<bool>());
+  if (expected == Simulated::Folds) {
+    EXPECT_EQ(sim.status, 1) << sim.err;
+    EXPECT_FALSE(summary["stable"].get<bool>());
+    EXPECT_NE(summary.value("error", "").find("turned over"), std::string::npos) << summary.value("error", "");
+  } else {
+    EXPECT_EQ(sim.status, 0) << sim.err;
+    EXPECT_TRUE(summary["stable"].get<bool>());
+  }
   j["simulated"] = summary["measures"];
   const auto& to = j["residuals"]["predicted_to_reference"]["area_weighted"];
   const auto& back = j["residuals"]["reference_to_predicted"]["area_weighted"];
@@ -764,8 +774,12 @@ nlohmann::json trunk_onto(const std::string& name, const std::string& target_arg
 
 }  // namespace
 
+// The paper's model onto the authors' MRI diaphragm. Registered, its diaphragm folds one large
+// triangle over at t = 0.87 s, and simulate reports that as a failure (its per-particle parameters
+// were made for its own diaphragm: calibration is issue 13).
 TEST(RegisterCli, TheTrunkOntoTheMriDiaphragm) {
-  const nlohmann::json j = trunk_onto("mri", "--target " + test::camitk("diaphragm.pml") + " --target-axes LSA");
+  const nlohmann::json j = trunk_onto("mri", "--target " + test::camitk("diaphragm.pml") + " --target-axes LSA",
+                                      samples("trunk-paper.yaml"), Simulated::Folds);
   ASSERT_FALSE(j.is_null());
   EXPECT_EQ(j["rigid"]["initialisation"], "anatomical axes");
   EXPECT_LT(j["residuals"]["predicted_to_reference"]["matched"]["rms"].get<double>(), 6.0);
@@ -827,7 +841,8 @@ TEST(RegisterStage, ARefinedTemplateWithLoadsIsRefused) {
 
 // Without rim pairs there is no global stage, and the report says so.
 TEST(RegisterCli, TheTrunkOntoTheMriDiaphragmWithoutRimPairs) {
-  const nlohmann::json j = trunk_onto("mri-no-rim", "--target " + test::camitk("diaphragm.pml") + " --target-axes LSA --no-rim-pairs");
+  const nlohmann::json j = trunk_onto("mri-no-rim", "--target " + test::camitk("diaphragm.pml") + " --target-axes LSA --no-rim-pairs",
+                                      samples("trunk-paper.yaml"), Simulated::Folds);
   ASSERT_FALSE(j.is_null());
   EXPECT_EQ(j["nonrigid"]["rim_distance_mm"], 0.0);
   EXPECT_EQ(j["nonrigid"]["rim_pairs_at_start"], 0);

@@ -235,10 +235,11 @@ TEST(Cli, ConvertRepairsAndRoundTripsCanonicalPml) {
 TEST(Cli, RuntimeDivergenceExitsOneAndLeavesOnlyTheSummary) {
   const fs::path out = fresh_dir("phrenic-cli-diverge");
   std::string text = read_file(PHRENIC_SAMPLES "/trunk-healthy.yaml");
-  // fling one dome particle 5 m upward within a second: far beyond twice the model's size
+  // fling one dome particle 5 m upward within the first step: far beyond twice the model's size,
+  // caught at that step (before any triangle it drags could be seen to turn over)
   const std::string key = "boundaries:\n";
   text.replace(text.find(key), key.size(),
-               key + "  fling: {where: {ids: [10]}, direction: [0, 1, 0], value: [[0, 0], [1, 5000]]}\n");
+               key + "  fling: {where: {ids: [10]}, direction: [0, 1, 0], value: [[0, 0], [0.001, 5000]]}\n");
   fs::copy_file(PHRENIC_SAMPLES "/human-trunk.pml", out / "human-trunk.pml");
   std::ofstream(out / "fling.yaml") << text;
   const fs::path result = out / "result";
@@ -249,7 +250,7 @@ TEST(Cli, RuntimeDivergenceExitsOneAndLeavesOnlyTheSummary) {
       << read_file(log);
   const std::string message = read_file(log);
   EXPECT_NE(message.find("error: "), std::string::npos) << message;
-  EXPECT_NE(message.find("diverged"), std::string::npos) << message;
+  EXPECT_NE(message.find("diverged at t = 0.001 s"), std::string::npos) << message;
   std::vector<std::string> names;
   for (const auto& e : fs::directory_iterator(result)) names.push_back(e.path().filename().string());
   EXPECT_EQ(names, std::vector<std::string>{"summary.json"});
