@@ -19,6 +19,7 @@
 
 #include "io/surface.hpp"
 #include "pipeline/scene.hpp"
+#include "pipeline/simulate.hpp"
 #include "registration/distance.hpp"
 #include "sim/coefficients.hpp"
 #include "sim/geometry.hpp"
@@ -61,16 +62,6 @@ struct Level {
   double newton = 0, solver = 0;        // implicit: per step
 };
 
-// The diaphragm's triangles (repeats dropped) as a surface at positions x.
-io::Surface diaphragm_surface(const pipeline::LoadedScene& scene, const std::vector<sim::Vec3>& x) {
-  io::Surface s;
-  s.vertices = x;
-  for (const auto& c : scene.spec.geometry.components)
-    if (c.name == scene.spec.measures.diaphragm) s.triangles = c.triangles;
-  sim::drop_degenerate_and_duplicate(s.triangles);
-  return s;
-}
-
 Level run_level(const fs::path& samples, const std::string& name, int refine, double until, bool progress = false) {
   Level l;
   l.refine = refine;
@@ -99,7 +90,7 @@ Level run_level(const fs::path& samples, const std::string& name, int refine, do
                    std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
     if (k + 1 == inspiration) {
       l.measures = sim::sample(m, s, base).measures;
-      l.diaphragm = diaphragm_surface(scene, s.x);
+      l.diaphragm = pipeline::diaphragm_surface(scene, s.x);
     }
   }
   l.run_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

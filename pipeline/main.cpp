@@ -37,7 +37,7 @@ std::string extension(const std::string& path) {
 }
 
 int run_simulate(const std::string& scene_path, const std::string& loads, const std::string& out_dir,
-                 bool no_frames, bool quiet) {
+                 bool no_frames, bool quiet, pipeline::ErrorEstimate error_estimate) {
   if (!out_dir.empty() && fs::exists(out_dir) && !fs::is_directory(out_dir))
     throw io::InputError("--out " + out_dir + ": exists and is not a folder");
   pipeline::LoadedScene scene;
@@ -50,6 +50,7 @@ int run_simulate(const std::string& scene_path, const std::string& loads, const 
     if (!loads.empty()) throw io::InputError("--loads: only for a PML model; a scene file names its loads itself");
     scene = pipeline::load_scene(scene_path);
   }
+  pipeline::check_error_estimate(scene, error_estimate);
   sim::Model model;
   try {
     model = sim::compile(scene.spec);
@@ -63,6 +64,7 @@ int run_simulate(const std::string& scene_path, const std::string& loads, const 
   options.out_dir = out_dir;
   options.frames = !no_frames;
   options.progress = !quiet;
+  options.error_estimate = error_estimate;
   const pipeline::SimulateResult r = pipeline::simulate(scene, model, options);
   if (out_dir.empty()) std::cout << r.summary.dump(2) << "\n";
   if (!r.status.ok()) {
@@ -75,6 +77,13 @@ int run_simulate(const std::string& scene_path, const std::string& loads, const 
               << r.summary["steps_per_s"].get<double>() << " steps/s); end-inspiration dV = "
               << ms["delta_V_ml"].get<double>() << " ml, dH = " << ms["delta_H_mm"].get<double>()
               << " mm, dL = " << ms["delta_L_mm"].get<double>() << " mm\n";
+    if (r.summary.contains("error_estimate")) {
+      const auto& e = r.summary["error_estimate"];
+      if (e.contains("error")) std::cerr << "simulate: no error estimate: " << e["error"].get<std::string>() << "\n";
+      else
+        std::cerr << "simulate: estimated error: dV " << e["delta_V_ml"].get<double>() << " ml, diaphragm "
+                  << e["diaphragm_max_mm"].get<double>() << " mm at most (" << e["method"].get<std::string>() << ")\n";
+    }
     if (!out_dir.empty()) std::cerr << "simulate: wrote " << out_dir << "/summary.json\n";
   }
   return 0;
@@ -318,6 +327,12 @@ int main(int argc, char** argv) {
   simulate->add_option("--loads", loads, "LML loads for a PML model (default: the .lml beside it)");
   simulate->add_flag("--no-frames", no_frames, "write no .vtp frames");
   simulate->add_flag("--quiet", quiet, "no progress on stderr");
+  bool error_estimate = false, error_estimate_refine = false;
+  simulate->add_flag("--error-estimate", error_estimate,
+                     "run again at half the time step and write the estimated error of dV and the diaphragm "
+                     "into summary.json (error_estimate)");
+  simulate->add_flag("--error-estimate-refine", error_estimate_refine,
+                     "with --error-estimate: also one refinement finer (physical scenes)");
 
   std::string mesh;
   bool json = false, no_self = false;
@@ -383,7 +398,13 @@ int main(int argc, char** argv) {
     return code == 0 ? 0 : 2;
   }
   try {
-    if (*simulate) return run_simulate(scene, loads, out_dir, no_frames, quiet);
+    if (*simulate) {
+      if (error_estimate_refine && !error_estimate) throw io::InputError("--error-estimate-refine: only with --error-estimate");
+      const auto estimate = !error_estimate           ? pipeline::ErrorEstimate::None
+                            : error_estimate_refine ? pipeline::ErrorEstimate::TimeStepAndRefine
+                                                    : pipeline::ErrorEstimate::TimeStep;
+      return run_simulate(scene, loads, out_dir, no_frames, quiet, estimate);
+    }
     if (*check) return run_check(mesh, json, no_self);
     if (*convert) return run_convert(in, out, repairs, superior, quiet);
     if (*distance) return run_distance(surface_path, points_path, distance_out, threads);

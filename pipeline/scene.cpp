@@ -468,7 +468,7 @@ std::string resolve_path(const std::string& base_file, const std::string& relati
 }  // namespace
 
 // The scene file itself; load_scene() turns yaml-cpp's own errors into InputError.
-static LoadedScene load_scene_file(const std::string& path) {
+static LoadedScene load_scene_file(const std::string& path, int extra_refine) {
   YAML::Node root;
   if (!fs::is_regular_file(path)) throw io::InputError(path + ": not a readable file");
   try {
@@ -493,7 +493,7 @@ static LoadedScene load_scene_file(const std::string& path) {
   out.geometry_path = resolve_path(path, in.text(geo["pml"], "geometry.pml"));
   const io::PmlModel pml = io::read_pml(out.geometry_path);
   s.geometry = geometry_from_pml(pml, out.geometry_path);
-  out.refine = in.integer(geo, "geometry", "refine", 0, 0, 6);
+  out.refine = in.integer(geo, "geometry", "refine", 0, 0, 6) + extra_refine;
   const double mass_ratio = sim::refine_geometry(s.geometry, out.refine);
   if (out.refine)
     out.notes.push_back("geometry refined " + std::to_string(out.refine) + " times: " +
@@ -549,9 +549,9 @@ static LoadedScene load_scene_file(const std::string& path) {
   return out;
 }
 
-LoadedScene load_scene(const std::string& path) {
+LoadedScene load_scene(const std::string& path, int extra_refine) {
   try {
-    return load_scene_file(path);
+    return load_scene_file(path, extra_refine);
   } catch (const YAML::Exception& e) {
     throw io::InputError(path + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
   }

@@ -17,8 +17,9 @@ struct LoadedScene {
   std::vector<std::string> notes;   // what loading changed (refinement, derived closures)
 };
 
-// Throws io::InputError with "FILE:LINE: key: message".
-LoadedScene load_scene(const std::string& path);
+// Throws io::InputError with "FILE:LINE: key: message". `extra_refine` refines the geometry that
+// many times more than the file asks (an error estimate's finer run).
+LoadedScene load_scene(const std::string& path, int extra_refine = 0);
 
 // A PML model simulated as it is: each region's kind from its phymulType (solid → rigid), the
 // default k_elasticity, loads from `loads` (an LML file) when given.

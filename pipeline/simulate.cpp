@@ -10,9 +10,12 @@
 #include <sstream>
 #include <unistd.h>
 
+#include "io/errors.hpp"
 #include "io/vtk.hpp"
+#include "registration/distance.hpp"
 #include "pipeline/files.hpp"
 #include "pipeline/sanity.hpp"
+#include "sim/geometry.hpp"
 #include "sim/sanity.hpp"
 #include "sim/volume.hpp"
 
@@ -217,7 +220,10 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
       const sim::Sample s = sim::sample(m, state, baseline);
       peak.observe(s);
       if (row && csv.is_open()) csv << csv_row(s) << '\n';
-      if (k == ei_step) result.end_inspiration = s;
+      if (k == ei_step) {
+        result.end_inspiration = s;
+        result.end_inspiration_x = state.x;
+      }
       if (k == steps) result.final = s;
     }
     if (opt.frames && m.output.frame_every > 0 && (k % m.output.frame_every == 0 || k == steps)) {
@@ -302,6 +308,7 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
          {"parameters", parameters_json(scene, m)},
          {"notes", [&] { auto n = scene.notes; n.insert(n.end(), m.notes.begin(), m.notes.end()); return n; }()}};
   if (!stable) sum["error"] = result.status.message;
+  if (stable && opt.error_estimate != ErrorEstimate::None) sum["error_estimate"] = estimate_error(scene, m, result, opt.error_estimate);
   if (m.integrator_type == sim::IntegratorType::ImplicitEuler)
     sum["implicit"] = {{"newton_iterations", state.newton_iterations},
                        {"solver_iterations", state.solver_iterations},
@@ -323,6 +330,100 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
     }
   }
   return result;
+}
+
+io::Surface diaphragm_surface(const LoadedScene& scene, const std::vector<sim::Vec3>& x) {
+  io::Surface s;
+  s.vertices = x;
+  for (const auto& c : scene.spec.geometry.components)
+    if (c.name == scene.spec.measures.diaphragm) s.triangles = c.triangles;
+  sim::drop_degenerate_and_duplicate(s.triangles);
+  return s;
+}
+
+void check_error_estimate(const LoadedScene& scene, ErrorEstimate what) {
+  if (what != ErrorEstimate::TimeStepAndRefine) return;
+  if (fs::path(scene.path).extension() != ".yaml" && fs::path(scene.path).extension() != ".yml")
+    throw io::InputError(scene.path + ": --error-estimate-refine needs a scene file (a PML model has no refine key)");
+  for (const auto& m : scene.spec.materials)
+    if (m.kind != sim::Kind::Rigid && !m.bending_rigidity)
+      throw io::InputError(scene.path + ": --error-estimate-refine: materials." + m.component +
+                           " is per particle (k_elasticity); refined, it is not the same model (docs/model.md), so "
+                           "only physical scenes (bending_rigidity) can be refined for an error estimate");
+}
+
+json estimate_error(const LoadedScene& scene, const sim::Model& model, const SimulateResult& run, ErrorEstimate what) {
+  check_error_estimate(scene, what);
+  // Runs a variant of the scene, in memory; the time includes compiling it. h: its substep.
+  auto rerun = [](const LoadedScene& variant, double& wall, double& h) {
+    const auto t0 = std::chrono::steady_clock::now();
+    SimulateResult r;
+    try {
+      const sim::Model m = sim::compile(variant.spec);
+      h = m.integrator.time_step / m.substeps;
+      r = simulate(variant, m, {});
+    } catch (const sim::CompileError& e) {
+      r.status = {sim::Status::Code::SolverFailed, std::string("it does not compile: ") + e.what()};
+    }
+    wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return r;
+  };
+  // a variant that fails gives no estimate, and the summary says why
+  auto failed = [](const std::string& which, const SimulateResult& r) {
+    return json{{"error", "the run " + which + " failed: " + r.status.message}};
+  };
+  const io::Surface coarse = diaphragm_surface(scene, run.end_inspiration_x);
+  // 1. half the integration step, with the same integrator: the implicit step at half the time
+  // step, the explicit one at half its safety factor (twice the substeps); the same particles, so
+  // the change is per particle
+  LoadedScene half = scene;
+  half.spec.integrator.type = model.integrator_type;
+  if (model.integrator_type == sim::IntegratorType::ImplicitEuler) half.spec.integrator.time_step /= 2;
+  else half.spec.integrator.safety /= 2;
+  double wall_half = 0, h_half = 0;
+  const SimulateResult h = rerun(half, wall_half, h_half);
+  if (!h.status.ok()) return failed("at half the step", h);
+  const double h_run = model.integrator.time_step / model.substeps;
+  double moved = 0;
+  for (const auto& t : coarse.triangles)
+    for (int p : t) moved = std::max(moved, (run.end_inspiration_x[p] - h.end_inspiration_x[p]).norm());
+  const double dv_change = h.end_inspiration.measures.delta_V_ml - run.end_inspiration.measures.delta_V_ml;
+  json j;
+  j["time_step"] = {{"substep_s", h_run},
+                    {"halved_substep_s", h_half},
+                    {"delta_V_ml", h.end_inspiration.measures.delta_V_ml},
+                    {"delta_V_change_ml", dv_change},
+                    {"diaphragm_max_change_mm", moved},
+                    {"wall_s", wall_half}};
+  // first order: q(h) − q* ≈ (q(h) − q(h')) h / (h − h'), twice the change when h' = h/2
+  const double richardson = h_run / (h_run - h_half);
+  double dv = richardson * std::abs(dv_change), dmax = richardson * moved;
+  std::string method = "time step: the change at half the substep x h/(h - h') (first-order integrators)";
+  if (what == ErrorEstimate::TimeStepAndRefine) {
+    // 2. one refinement finer: other particles, so the distance to the finer diaphragm
+    const LoadedScene fine = load_scene(scene.path, 1);
+    double wall_fine = 0, h_fine = 0;
+    const SimulateResult f = rerun(fine, wall_fine, h_fine);
+    if (!f.status.ok()) return failed("one refinement finer", f);
+    const registration::SurfaceDistance finer(diaphragm_surface(fine, f.end_inspiration_x));
+    double far = 0;
+    for (const auto& t : coarse.triangles)
+      for (int p : t) far = std::max(far, finer.closest(run.end_inspiration_x[p]).distance);
+    const double change = f.end_inspiration.measures.delta_V_ml - run.end_inspiration.measures.delta_V_ml;
+    j["refine"] = {{"refine", fine.refine},
+                   {"particles", fine.spec.geometry.positions.size()},
+                   {"delta_V_ml", f.end_inspiration.measures.delta_V_ml},
+                   {"delta_V_change_ml", change},
+                   {"diaphragm_max_distance_mm", far},
+                   {"wall_s", wall_fine}};
+    dv += 4.0 / 3 * std::abs(change);
+    dmax += 4.0 / 3 * far;
+    method += "; resolution: 4/3 x the change one refinement finer (second order in the mesh size)";
+  }
+  j["delta_V_ml"] = dv;
+  j["diaphragm_max_mm"] = dmax;
+  j["method"] = method;
+  return j;
 }
 
 }  // namespace phrenic::pipeline

@@ -260,3 +260,71 @@ TEST(Cli, RuntimeDivergenceExitsOneAndLeavesOnlyTheSummary) {
   EXPECT_FALSE(summary["stable"].get<bool>());
   EXPECT_NE(summary["error"].get<std::string>().find("diverged"), std::string::npos);
 }
+
+// --error-estimate on the paper's model: the estimate (the change at half the substep, times
+// h/(h − h')) is within a factor 2 of the true error, measured here against a run at a tenth of the
+// scene's substep. The estimate's runs leave the main run's figures as they were.
+TEST(ErrorEstimate, TheTimeStepErrorOfThePaperModelIsWithinAFactorTwo) {
+  auto scene = pipeline::load_scene(PHRENIC_SAMPLES "/trunk-paper.yaml");
+  const sim::Model model = sim::compile(scene.spec);
+  pipeline::SimulateOptions options;
+  options.error_estimate = pipeline::ErrorEstimate::TimeStep;
+  const pipeline::SimulateResult run = pipeline::simulate(scene, model, options);
+  ASSERT_TRUE(run.status.ok()) << run.status.message;
+  EXPECT_EQ(run.end_inspiration.measures.delta_V_ml, run_sample("trunk-paper.yaml").end_inspiration.measures.delta_V_ml);
+  const auto& e = run.summary["error_estimate"];
+  ASSERT_TRUE(e.contains("delta_V_ml")) << e.dump();
+  EXPECT_NEAR(e["time_step"]["halved_substep_s"].get<double>(), e["time_step"]["substep_s"].get<double>() / 2,
+              0.35 * e["time_step"]["substep_s"].get<double>());
+  auto fine = scene;
+  fine.spec.integrator.safety /= 16;
+  const sim::Model fine_model = sim::compile(fine.spec);
+  ASSERT_GE(fine_model.substeps, 8 * model.substeps);
+  const pipeline::SimulateResult reference = pipeline::simulate(fine, fine_model, {});
+  const double truth = std::abs(run.end_inspiration.measures.delta_V_ml - reference.end_inspiration.measures.delta_V_ml);
+  ASSERT_GT(truth, 1e-3);   // ml: an error to estimate
+  const double estimate = e["delta_V_ml"].get<double>();
+  EXPECT_GT(estimate, truth / 2) << "true error " << truth << " ml";
+  EXPECT_LT(estimate, truth * 2) << "true error " << truth << " ml";
+}
+
+// --error-estimate-refine on the healthy sample at refine 0: the finer run is the sample itself
+// (refine 1), bit for bit, and the estimate adds its 4/3 share to the time step's.
+TEST(ErrorEstimate, OneRefinementFinerIsTheSceneRefinedOnceMore) {
+  const fs::path dir = fresh_dir("phrenic-error-estimate-refine");
+  std::string yaml = read_file(PHRENIC_SAMPLES "/trunk-healthy.yaml");
+  yaml.replace(yaml.find("refine: 1"), 9, "refine: 0");
+  test::write_file((dir / "coarse.yaml").string(), yaml);
+  fs::copy_file(PHRENIC_SAMPLES "/human-trunk.pml", dir / "human-trunk.pml");
+  const std::string log = (dir / "log.txt").string();
+  ASSERT_EQ(run_phrenic("simulate " + (dir / "coarse.yaml").string() + " --no-frames --error-estimate --error-estimate-refine --out " +
+                            (dir / "out").string(),
+                        log),
+            0)
+      << read_file(log);
+  const auto summary = nlohmann::json::parse(read_file((dir / "out" / "summary.json").string()));
+  const auto& e = summary["error_estimate"];
+  EXPECT_EQ(e["refine"]["particles"], 643);
+  EXPECT_EQ(e["refine"]["delta_V_ml"].get<double>(), run_sample("trunk-healthy.yaml").end_inspiration.measures.delta_V_ml);
+  const double change = std::abs(e["refine"]["delta_V_change_ml"].get<double>());
+  EXPECT_GT(change, 10);   // refine 0 is well off refine 1 (docs/model.md)
+  EXPECT_GE(e["delta_V_ml"].get<double>(), 4.0 / 3 * change);
+  EXPECT_NE(read_file(log).find("estimated error"), std::string::npos);
+}
+
+// A per-particle scene cannot be refined for an estimate (it would not be the same model): exit 2
+// before anything runs, naming the material.
+TEST(ErrorEstimate, RefiningAPerParticleSceneIsRefused) {
+  const fs::path dir = fresh_dir("phrenic-error-estimate-refused");
+  const std::string log = (dir / "log.txt").string();
+  EXPECT_EQ(run_phrenic("simulate " PHRENIC_SAMPLES "/trunk-paper.yaml --error-estimate --error-estimate-refine --out " +
+                            (dir / "out").string(),
+                        log),
+            2);
+  const std::string message = read_file(log);
+  EXPECT_NE(message.find("per particle"), std::string::npos) << message;
+  EXPECT_NE(message.find("materials."), std::string::npos) << message;
+  EXPECT_FALSE(fs::exists(dir / "out" / "summary.json"));
+  EXPECT_EQ(run_phrenic("simulate " PHRENIC_SAMPLES "/trunk-paper.yaml --error-estimate-refine", log), 2);
+  EXPECT_NE(read_file(log).find("only with --error-estimate"), std::string::npos) << read_file(log);
+}
