@@ -3,10 +3,15 @@
 // end of inspiration, the end-inspiration diaphragm's distance to the finest level's, the run time,
 // and the observed order of convergence. Timings are also given as ratios to refine 0's.
 //
+// With --error-vs-time: the healthy sample's error against run time instead, at refine 0..N ×
+// time steps × both integrators, against the finest level at the finest step, and the Pareto front.
+//
 // usage: bench_convergence [SAMPLES_DIR] [--max-refine N] [--only healthy|hemiparalysis]
 //                          [--full-run N [--until S]]   (also runs refine N over the whole
 //                          4.5 s cycle, or to S seconds; progress on stderr)
+//                          [--error-vs-time]
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -53,6 +58,7 @@ struct Level {
   int refine = 0, particles = 0, moving = 0;
   std::string integrator;
   int substeps = 1;
+  double time_step = 0;                 // s
   double compile_s = 0, run_s = 0;
   bool ok = true;
   std::string error;
@@ -62,10 +68,21 @@ struct Level {
   double newton = 0, solver = 0;        // implicit: per step
 };
 
-Level run_level(const fs::path& samples, const std::string& name, int refine, double until, bool progress = false) {
+// How a level is integrated: the scene's own choice, or an integrator with a time step and safety.
+struct Setting {
+  sim::IntegratorType type = sim::IntegratorType::Auto;
+  double time_step = 0;   // s; 0: the scene's
+  double safety = 0;      // 0: the scene's
+};
+
+Level run_level(const fs::path& samples, const std::string& name, int refine, double until, bool progress = false,
+                const Setting& setting = {}) {
   Level l;
   l.refine = refine;
-  const auto scene = sample_at(samples, name, refine);
+  auto scene = sample_at(samples, name, refine);
+  scene.spec.integrator.type = setting.type;
+  if (setting.time_step > 0) scene.spec.integrator.time_step = setting.time_step;
+  if (setting.safety > 0) scene.spec.integrator.safety = setting.safety;
   auto t0 = std::chrono::steady_clock::now();
   const sim::Model m = sim::compile(scene.spec);
   l.compile_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -73,6 +90,7 @@ Level run_level(const fs::path& samples, const std::string& name, int refine, do
   l.moving = int(m.active.size());
   l.integrator = m.integrator_type == sim::IntegratorType::ImplicitEuler ? "implicit" : "explicit";
   l.substeps = m.substeps;
+  l.time_step = m.integrator.time_step;
   sim::State s = sim::initial_state(m);
   const sim::MeasureBaseline base = sim::measure_baseline(m);
   const long steps = std::lround(until / m.integrator.time_step);
@@ -157,12 +175,63 @@ void study(const fs::path& samples, const std::string& name, int max_refine) {
   std::fflush(stdout);
 }
 
+// The healthy sample's end-inspiration error against run time: explicit at safety 0.5 and 0.25
+// (refine 0–2: its substeps grow 4× per level), implicit at 10, 4, 1 and 0.25 ms; the reference
+// is the finest level, implicit at the finest step. Pareto: no other setting is both faster and
+// closer (by the diaphragm's max distance).
+void error_vs_time(const fs::path& samples, int max_refine) {
+  struct Run {
+    std::string label;
+    Level level;
+  };
+  std::vector<Run> runs;
+  const double steps_ms[] = {10, 4, 1, 0.25};
+  for (int r = 0; r <= max_refine; ++r) {
+    for (double safety : {0.5, 0.25}) {
+      if (r > 2) break;
+      std::fprintf(stderr, "bench_convergence: error vs time, refine %d, explicit, safety %g\n", r, safety);
+      char label[64];
+      std::snprintf(label, sizeof label, "explicit, safety %g", safety);
+      runs.push_back({label, run_level(samples, "healthy", r, 2.0, false, {sim::IntegratorType::SemiImplicitEuler, 1e-3, safety})});
+    }
+    for (double ms : steps_ms) {
+      std::fprintf(stderr, "bench_convergence: error vs time, refine %d, implicit, dt %g ms\n", r, ms);
+      char label[64];
+      std::snprintf(label, sizeof label, "implicit, dt %g ms", ms);
+      runs.push_back({label, run_level(samples, "healthy", r, 2.0, false, {sim::IntegratorType::ImplicitEuler, ms * 1e-3, 0})});
+    }
+  }
+  const Level& reference = runs.back().level;
+  const registration::SurfaceDistance query(reference.diaphragm);
+  std::printf("\n# healthy: error against run time at the end of inspiration; reference refine %d, %s (dV %.3f ml)\n",
+              reference.refine, runs.back().label.c_str(), reference.measures.delta_V_ml);
+  std::printf("| refine | particles | setting | substep ms | run s | dV error ml | diaphragm mean mm | max mm | Pareto |\n");
+  std::printf("|---|---|---|---|---|---|---|---|---|\n");
+  std::vector<std::array<double, 3>> points;   // run s, max, dV error
+  for (const Run& r : runs) {
+    const auto [mean, worst] = distance_to(r.level, query);
+    points.push_back({r.level.run_s, worst, std::abs(r.level.measures.delta_V_ml - reference.measures.delta_V_ml)});
+  }
+  for (size_t i = 0; i + 1 < runs.size(); ++i) {
+    const Run& r = runs[i];
+    const auto [mean, worst] = distance_to(r.level, query);
+    bool front = r.level.ok;
+    for (size_t j = 0; j + 1 < runs.size(); ++j)
+      front = front && !(j != i && runs[j].level.ok && points[j][0] <= points[i][0] && points[j][1] < points[i][1]);
+    std::printf("| %d | %d | %s | %.4f | %.2f | %.3f | %.3f | %.3f | %s |%s\n", r.level.refine, r.level.particles, r.label.c_str(),
+                1e3 * r.level.time_step / r.level.substeps, r.level.run_s, points[i][2], mean, worst, front ? "yes" : "",
+                r.level.ok ? "" : ("  FAILED: " + r.level.error).c_str());
+  }
+  std::fflush(stdout);
+}
+
 }  // namespace
 
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   fs::path samples = PHRENIC_SAMPLES;
   int max_refine = 4, full_run = -1;
   double until = 4.5;
+  bool error_study = false;
   std::vector<std::string> names = {"healthy", "hemiparalysis"};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -170,7 +239,12 @@ int main(int argc, char** argv) {
     else if (a == "--full-run" && i + 1 < argc) full_run = std::atoi(argv[++i]);
     else if (a == "--only" && i + 1 < argc) names = {argv[++i]};
     else if (a == "--until" && i + 1 < argc) until = std::atof(argv[++i]);
+    else if (a == "--error-vs-time") error_study = true;
     else samples = a;
+  }
+  if (error_study) {
+    error_vs_time(samples, max_refine);
+    return 0;
   }
   for (const auto& name : names) study(samples, name, max_refine);
   if (full_run >= 0) {
@@ -183,4 +257,13 @@ int main(int argc, char** argv) {
                 l.measures.delta_L_mm, l.measures.delta_H_mm, l.measures.delta_R_mm);
   }
   return 0;
+}
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_convergence: %s\n", e.what());
+    return 1;
+  }
 }
