@@ -141,9 +141,12 @@ bool project_volumes(const Model& m, double t, std::vector<Vec3>& x, std::vector
       const double target = v.rest * (v.rest_scale ? v.rest_scale->at(t) : 1.0);
       double before = 0;
       if (!project_volume(x, v.triangles, m.projection_weight, v.particles, target, scratch, before)) {
+        bool movable = false;
+        for (int p : v.particles) movable = movable || !m.projection_weight[p].isZero();
         std::ostringstream out;
-        out << "volume '" << v.name << "' cannot be projected back to " << target
-            << " mm3 (it is " << before << " mm3): the cubic has no real root";
+        out << "volume '" << v.name << "' cannot be kept at " << target << " mm3 (it is " << before << " mm3): "
+            << (movable ? "no step along its gradient reaches it (the cubic has no real root)"
+                        : "none of its particles can move (all are held)");
         why = out.str();
         return false;
       }

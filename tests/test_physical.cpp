@@ -467,6 +467,13 @@ TEST(Coefficients, ParametrizationErrorsNameTheKey) {
   SceneSpec s = sheet_scene(disc, 1, std::nullopt, 1e-3, 0);
   s.materials[0].surface_density.reset();
   EXPECT_NE(error(s).find("materials.sheet.surface_density"), std::string::npos) << error(s);
+  // zero and negative masses are refused, naming the key and the value
+  for (const auto& [density, text] : {std::pair{0.0, "0"}, std::pair{-1e-3, "-0.001"}}) {
+    s = sheet_scene(disc, 1, std::nullopt, 1e-3, 0);
+    s.materials[0].surface_density = density;
+    EXPECT_NE(error(s).find(std::string("materials.sheet.surface_density: ") + text + " is not > 0"), std::string::npos)
+        << error(s);
+  }
   s = sheet_scene(disc, 1, std::nullopt, 1e-3, 0);
   s.materials[0].k_elasticity = 5;
   EXPECT_NE(error(s).find("not both"), std::string::npos) << error(s);

@@ -783,5 +783,21 @@ TEST(VolumeProjection, SharedParticlesFollowTheVolumeControl) {
   EXPECT_LE(std::abs(oracle_volume(x, model.volumes[1].triangles) - 0.8 * v0) / (0.8 * v0), 1e-12);
 }
 
+// A volume that cannot be kept: its control asks for 1.3 times its rest volume while none of its
+// particles can move. The projection refuses, naming the volume and the cause.
+TEST(VolumeProjection, AVolumeThatCannotBeKeptIsRefusedWithItsCause) {
+  SceneSpec spec = double_bubble(1, 30);
+  spec.volumes[0].rest_scale = Table{{{0, 1}, {1, 1.3}}};
+  Model model = compile(spec);
+  for (auto& w : model.projection_weight) w.setZero();   // every particle held
+  std::vector<Vec3> x = model.rest;
+  std::vector<Vec3> scratch(model.n, Vec3::Zero());
+  std::string why;
+  EXPECT_FALSE(project_volumes(model, 2.0, x, scratch, why));
+  EXPECT_NE(why.find("volume '" + model.volumes[0].name + "' cannot be kept"), std::string::npos) << why;
+  EXPECT_NE(why.find("all are held"), std::string::npos) << why;
+  EXPECT_EQ(x, model.rest);
+}
+
 }  // namespace
 }  // namespace phrenic::sim
