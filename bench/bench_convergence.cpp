@@ -177,8 +177,8 @@ void study(const fs::path& samples, const std::string& name, int max_refine) {
 
 // The healthy sample's end-inspiration error against run time: explicit at safety 0.5 and 0.25
 // (refine 0–2: its substeps grow 4× per level), implicit at 10, 4, 1 and 0.25 ms; the reference
-// is the finest level, implicit at the finest step. Pareto: no other setting is both faster and
-// closer (by the diaphragm's max distance).
+// is the finest level, implicit at the finest step. Pareto: no other setting is as fast and as
+// close (by the diaphragm's max distance) and better in one of them.
 void error_vs_time(const fs::path& samples, int max_refine) {
   struct Run {
     std::string label;
@@ -215,9 +215,15 @@ void error_vs_time(const fs::path& samples, int max_refine) {
   for (size_t i = 0; i + 1 < runs.size(); ++i) {
     const Run& r = runs[i];
     const auto [mean, worst] = distance_to(r.level, query);
+    // dominated: another is no slower and no farther (to the 0.001 mm printed), and better in one
+    auto farther = [](double a, double b) { return std::round(1e3 * a) > std::round(1e3 * b); };
     bool front = r.level.ok;
-    for (size_t j = 0; j + 1 < runs.size(); ++j)
-      front = front && !(j != i && runs[j].level.ok && points[j][0] <= points[i][0] && points[j][1] < points[i][1]);
+    for (size_t j = 0; j + 1 < runs.size(); ++j) {
+      if (j == i || !runs[j].level.ok) continue;
+      const bool no_worse = points[j][0] <= points[i][0] && !farther(points[j][1], points[i][1]);
+      const bool better = points[j][0] < points[i][0] || farther(points[i][1], points[j][1]);
+      front = front && !(no_worse && better);
+    }
     std::printf("| %d | %d | %s | %.4f | %.2f | %.3f | %.3f | %.3f | %s |%s\n", r.level.refine, r.level.particles, r.label.c_str(),
                 1e3 * r.level.time_step / r.level.substeps, r.level.run_s, points[i][2], mean, worst, front ? "yes" : "",
                 r.level.ok ? "" : ("  FAILED: " + r.level.error).c_str());

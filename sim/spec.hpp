@@ -171,7 +171,7 @@ enum class IntegratorType { Auto, SemiImplicitEuler, ImplicitEuler };
 
 struct IntegratorSpec {
   IntegratorType type = IntegratorType::Auto;
-  int auto_substeps = 32;
+  int auto_substeps = 4;
   double time_step = 1e-3;     // s, the output step; sub-stepped when the stability bound asks
   double duration = 4.5;       // s
   double damping = 20;         // 1/s, viscous damping rate (a = F/m − damping · v)

@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "sim/implicit.hpp"
+#include "sim/sanity.hpp"
 #include "sim/shape_memory.hpp"
 #include "sim/volume.hpp"
 
@@ -193,7 +194,11 @@ SubstepFailure substep(const Model& m, State& s, double h, int splits) {
     std::vector<Vec3> v_start;
     if (splits < kMaxSplits) v_start = s.v;
     if (!implicit_substep(m, s, h, failure.message)) {
-      if (splits == kMaxSplits) return {Status::Code::SolverFailed, failure.message};
+      if (splits == kMaxSplits) {
+        // say what the state was doing where Newton gave up: a fold is the usual cause
+        if (const Status sane = check_sane(m, s); !sane.ok()) failure.message += "; at its last iterate, " + sane.message;
+        return {Status::Code::SolverFailed, failure.message};
+      }
       for (int p : m.active) {
         s.x[p] = s.previous[p];
         s.v[p] = v_start[p];

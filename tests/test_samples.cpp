@@ -230,35 +230,40 @@ TEST(Cli, ConvertRepairsAndRoundTripsCanonicalPml) {
   EXPECT_EQ(read_file(pml.string()), read_file(PHRENIC_TEST_DATA "/camitk/human-trunk.pml"));
 }
 
-// A run that compiles but diverges while running: exit 1, one error line, only a summary.json
-// that says so, no frames and no partial folder, and no NaN anywhere.
-TEST(Cli, RuntimeDivergenceExitsOneAndLeavesOnlyTheSummary) {
-  const fs::path out = fresh_dir("phrenic-cli-diverge");
-  std::string text = read_file(PHRENIC_SAMPLES "/trunk-healthy.yaml");
-  // fling one dome particle 5 m upward within the first step: far beyond twice the model's size,
-  // caught at that step (before any triangle it drags could be seen to turn over)
-  const std::string key = "boundaries:\n";
-  text.replace(text.find(key), key.size(),
-               key + "  fling: {where: {ids: [10]}, direction: [0, 1, 0], value: [[0, 0], [0.001, 5000]]}\n");
-  fs::copy_file(PHRENIC_SAMPLES "/human-trunk.pml", out / "human-trunk.pml");
-  std::ofstream(out / "fling.yaml") << text;
-  const fs::path result = out / "result";
-  fs::create_directories(result);
-  std::ofstream(result / "frame_000100.vtp") << "an old frame";   // from an earlier run
-  const std::string log = (out / "log.txt").string();
-  ASSERT_EQ(run_phrenic("simulate " + (out / "fling.yaml").string() + " --quiet --out " + result.string(), log), 1)
-      << read_file(log);
-  const std::string message = read_file(log);
-  EXPECT_NE(message.find("error: "), std::string::npos) << message;
-  EXPECT_NE(message.find("diverged at t = 0.001 s"), std::string::npos) << message;
-  std::vector<std::string> names;
-  for (const auto& e : fs::directory_iterator(result)) names.push_back(e.path().filename().string());
-  EXPECT_EQ(names, std::vector<std::string>{"summary.json"});
-  const std::string summary_text = read_file((result / "summary.json").string());
-  EXPECT_EQ(summary_text.find("null"), std::string::npos) << "a NaN written as null";
-  const auto summary = nlohmann::json::parse(summary_text);
-  EXPECT_FALSE(summary["stable"].get<bool>());
-  EXPECT_NE(summary["error"].get<std::string>().find("diverged"), std::string::npos);
+// A run that compiles but fails while running: exit 1, one error line, only a summary.json that
+// says so, no frames and no partial folder, and no NaN anywhere. One dome particle is flung 5 m
+// upward within the first step, far beyond twice the model's size: the explicit step reports the
+// divergence at that step; the implicit one cannot converge through it and says so.
+TEST(Cli, RuntimeFailureExitsOneAndLeavesOnlyTheSummary) {
+  for (const auto& [type, expected] : {std::pair{"semi_implicit_euler", "diverged at t = 0.001 s"},
+                                       std::pair{"implicit_euler", "the implicit step did not converge at t = "}}) {
+    const fs::path out = fresh_dir(std::string("phrenic-cli-diverge-") + type);
+    std::string text = read_file(PHRENIC_SAMPLES "/trunk-healthy.yaml");
+    const std::string key = "boundaries:\n";
+    text.replace(text.find(key), key.size(),
+                 key + "  fling: {where: {ids: [10]}, direction: [0, 1, 0], value: [[0, 0], [0.001, 5000]]}\n");
+    const std::string integrator = "integrator:\n";
+    text.replace(text.find(integrator), integrator.size(), integrator + "  type: " + type + "\n");
+    fs::copy_file(PHRENIC_SAMPLES "/human-trunk.pml", out / "human-trunk.pml");
+    std::ofstream(out / "fling.yaml") << text;
+    const fs::path result = out / "result";
+    fs::create_directories(result);
+    std::ofstream(result / "frame_000100.vtp") << "an old frame";   // from an earlier run
+    const std::string log = (out / "log.txt").string();
+    ASSERT_EQ(run_phrenic("simulate " + (out / "fling.yaml").string() + " --quiet --out " + result.string(), log), 1)
+        << read_file(log);
+    const std::string message = read_file(log);
+    EXPECT_NE(message.find("error: "), std::string::npos) << message;
+    EXPECT_NE(message.find(expected), std::string::npos) << message;
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(result)) names.push_back(e.path().filename().string());
+    EXPECT_EQ(names, std::vector<std::string>{"summary.json"});
+    const std::string summary_text = read_file((result / "summary.json").string());
+    EXPECT_EQ(summary_text.find("null"), std::string::npos) << "a NaN written as null";
+    const auto summary = nlohmann::json::parse(summary_text);
+    EXPECT_FALSE(summary["stable"].get<bool>());
+    EXPECT_NE(summary["error"].get<std::string>().find(expected), std::string::npos);
+  }
 }
 
 // --error-estimate on the paper's model: the estimate (the change at half the substep, times
@@ -278,6 +283,7 @@ TEST(ErrorEstimate, TheTimeStepErrorOfThePaperModelIsWithinAFactorTwo) {
               0.35 * e["time_step"]["substep_s"].get<double>());
   auto fine = scene;
   fine.spec.integrator.safety /= 16;
+  fine.spec.integrator.type = sim::IntegratorType::SemiImplicitEuler;   // the scene's own integrator
   const sim::Model fine_model = sim::compile(fine.spec);
   ASSERT_GE(fine_model.substeps, 8 * model.substeps);
   const pipeline::SimulateResult reference = pipeline::simulate(fine, fine_model, {});

@@ -104,8 +104,12 @@ TEST(Sanity, CrossingsCountFacesThatWereApart) {
 }
 
 // The healthy sample with ten times its muscle tension folds its diaphragm: simulate reports
-// the run as not stable, says which triangles turned over, and leaves only summary.json.
-TEST(Sanity, SimulateReportsAFoldAsAFailure) {
+// the run as not stable, says which triangles turned over, and leaves only summary.json. The
+// explicit step sees the fold at a monitor row; the implicit one cannot converge through it and
+// names the fold at its last iterate.
+class SanityFold : public ::testing::TestWithParam<sim::IntegratorType> {};
+
+TEST_P(SanityFold, SimulateReportsAFoldAsAFailure) {
   const std::string dir = test::make_temp_dir("sanity-fold");
   std::string yaml = test::read_file(PHRENIC_SAMPLES "/trunk-healthy.yaml");
   const std::string key = "active_tension: 0.2";
@@ -113,19 +117,25 @@ TEST(Sanity, SimulateReportsAFoldAsAFailure) {
   yaml.replace(yaml.find(key), key.size(), "active_tension: 2");
   test::write_file(dir + "/fold.yaml", yaml);
   test::write_file(dir + "/human-trunk.pml", test::read_file(PHRENIC_SAMPLES "/human-trunk.pml"));
-  const auto scene = pipeline::load_scene(dir + "/fold.yaml");
+  auto scene = pipeline::load_scene(dir + "/fold.yaml");
+  scene.spec.integrator.type = GetParam();
   const sim::Model m = sim::compile(scene.spec);
   pipeline::SimulateOptions options;
   options.out_dir = dir + "/out";
   options.frames = false;
   const pipeline::SimulateResult r = pipeline::simulate(scene, m, options);
-  ASSERT_EQ(r.status.code, sim::Status::Code::Unphysical) << r.status.message;
+  ASSERT_EQ(r.status.code, GetParam() == sim::IntegratorType::ImplicitEuler ? sim::Status::Code::SolverFailed
+                                                                            : sim::Status::Code::Unphysical)
+      << r.status.message;
   EXPECT_NE(r.status.message.find("turned over"), std::string::npos) << r.status.message;
   EXPECT_EQ(test::file_names(options.out_dir), std::vector<std::string>{"summary.json"});
   const auto j = nlohmann::json::parse(test::read_file(options.out_dir + "/summary.json"));
   EXPECT_FALSE(j["stable"].get<bool>());
   EXPECT_NE(j["error"].get<std::string>().find("turned over"), std::string::npos);
 }
+
+INSTANTIATE_TEST_SUITE_P(Integrators, SanityFold,
+                         ::testing::Values(sim::IntegratorType::SemiImplicitEuler, sim::IntegratorType::ImplicitEuler));
 
 }  // namespace
 }  // namespace phrenic
