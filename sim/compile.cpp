@@ -307,6 +307,13 @@ void compile_stability(Model& m) {
          "(the paper's equal shares are not conservative)");
   const bool implicit = asked == IntegratorType::ImplicitEuler ||
                         (asked == IntegratorType::Auto && conservative && needed > m.integrator.auto_substeps);
+  if (asked == IntegratorType::Auto) {
+    std::ostringstream why;
+    why << "integrator: auto chose " << (implicit ? "implicit_euler" : "semi_implicit_euler") << ": the explicit step needs "
+        << needed << " substep(s) per time_step for stability (auto_substeps " << m.integrator.auto_substeps << ")";
+    if (!conservative && needed > m.integrator.auto_substeps) why << ", but the forces do not derive from an energy (equal reactions)";
+    m.notes.push_back(why.str());
+  }
   if (implicit) {
     m.integrator_type = IntegratorType::ImplicitEuler;
     m.substeps = 1;

@@ -334,3 +334,15 @@ TEST(ErrorEstimate, RefiningAPerParticleSceneIsRefused) {
   EXPECT_EQ(run_phrenic("simulate " PHRENIC_SAMPLES "/trunk-paper.yaml --error-estimate-refine", log), 2);
   EXPECT_NE(read_file(log).find("only with --error-estimate"), std::string::npos) << read_file(log);
 }
+
+// integrator.type: auto says what it chose and why, in the notes summary.json carries: the healthy
+// sample's explicit step would need 24 substeps (backward Euler), the paper's model 2 (explicit).
+TEST(Samples, AutoSaysWhichIntegratorItChoseAndWhy) {
+  for (const auto& [sample, expected] : {std::pair{"trunk-healthy.yaml", "auto chose implicit_euler: the explicit step needs 24 substep(s)"},
+                                         std::pair{"trunk-paper.yaml", "auto chose semi_implicit_euler: the explicit step needs 2 substep(s)"}}) {
+    const auto j = run_sample(sample).summary;
+    bool found = false;
+    for (const auto& note : j["notes"]) found = found || note.get<std::string>().find(expected) != std::string::npos;
+    EXPECT_TRUE(found) << sample << ": " << j["notes"].dump();
+  }
+}
