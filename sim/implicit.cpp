@@ -1,5 +1,6 @@
 #include "sim/implicit.hpp"
 
+#include <Eigen/Dense>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
 #include <algorithm>
@@ -162,8 +163,8 @@ std::shared_ptr<const ImplicitSolver> build_implicit_solver(const Model& m, doub
 bool implicit_substep(const Model& m, State& s, double h, std::string& why) {
   const ImplicitSolver& solver = *m.implicit;
   const std::vector<int>& on = solver.unknowns;
-  const std::vector<int>& held_volumes = solver.constrained;
-  const size_t k = held_volumes.size();
+  const std::vector<int>& constrained = solver.constrained;
+  const size_t k = constrained.size();
   if (s.work.size() < 11 + 2 * k) s.work.assign(11 + 2 * k, std::vector<Vec3>(m.n, Vec3::Zero()));
   auto& x0 = s.work[0];
   auto& v0 = s.work[1];
@@ -180,13 +181,14 @@ bool implicit_substep(const Model& m, State& s, double h, std::string& why) {
   auto gradient = [&](size_t i) -> std::vector<Vec3>& { return s.work[11 + i]; };
   auto preconditioned = [&](size_t i) -> std::vector<Vec3>& { return s.work[11 + k + i]; };
   Eigen::MatrixXd schur(k, k);
+  Eigen::LDLT<Eigen::MatrixXd> schur_factor;
   Eigen::VectorXd error(k);
   // z − P⁻¹G S⁻¹ Gᵀz: keeps the conjugate-gradient iterates on the linearised volumes
   auto project = [&](std::vector<Vec3>& z) {
     if (k == 0) return;
     Eigen::VectorXd along(k);
     for (size_t i = 0; i < k; ++i) along[i] = dot(gradient(i), z, on);
-    const Eigen::VectorXd c = schur.ldlt().solve(along);
+    const Eigen::VectorXd c = schur_factor.solve(along);
     for (size_t i = 0; i < k; ++i)
       for (int p : on) z[p] -= c[i] * preconditioned(i)[p];
   };
@@ -228,7 +230,7 @@ bool implicit_substep(const Model& m, State& s, double h, std::string& why) {
     // h Gᵀδ = V_target − V(x), δₕ in the null space of Gᵀ (projected conjugate gradients)
     if (k > 0) {
       for (size_t i = 0; i < k; ++i) {
-        const Model::Volume& vol = m.volumes[held_volumes[i]];
+        const Model::Volume& vol = m.volumes[constrained[i]];
         auto& g = gradient(i);
         for (int p : vol.particles) g[p].setZero();
         add_volume_gradient(m, vol, s.x, 1.0, g);
@@ -238,7 +240,8 @@ bool implicit_substep(const Model& m, State& s, double h, std::string& why) {
       }
       for (size_t i = 0; i < k; ++i)
         for (size_t j = 0; j < k; ++j) schur(i, j) = dot(gradient(i), preconditioned(j), on);
-      const Eigen::VectorXd c = schur.ldlt().solve(error);
+      schur_factor.compute(schur);
+      const Eigen::VectorXd c = schur_factor.solve(error);
       for (int p : on) {
         particular[p].setZero();
         for (size_t i = 0; i < k; ++i) particular[p] += c[i] * preconditioned(i)[p];
@@ -268,9 +271,9 @@ bool implicit_substep(const Model& m, State& s, double h, std::string& why) {
       const double alpha = rz / curvature;
       for (int p : on) {
         delta[p] += alpha * dir[p];
-        stepped = true;
         r[p] -= alpha * jdir[p];
       }
+      stepped = true;
       solver.apply(r, z);
       project(z);
       const double next = dot(r, z, on);
