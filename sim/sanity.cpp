@@ -32,11 +32,12 @@ Status check_sane(const Model& m, const State& s) {
   }
   for (const auto& v : m.volumes) {
     const double now = volume_of(m, v, s.x);
-    if (now * kVolumeRange >= v.rest && now <= kVolumeRange * v.rest) continue;
+    const double ratio = now / v.rest;   // a surface oriented inwards has a negative rest volume
+    if (ratio >= 1 / kVolumeRange && ratio <= kVolumeRange) continue;
     std::ostringstream out;
     out << "volume '" << v.name << "' is " << now / 1000 << " ml at t = " << s.t << " s against " << v.rest / 1000
         << " ml at rest (outside 1/" << kVolumeRange << " to " << kVolumeRange << " times): "
-        << (now <= 0 ? "the surface turned inside out" : now < v.rest ? "the cavity collapsed" : "the cavity blew up");
+        << (!(ratio > 0) ? "the surface turned inside out" : ratio < 1 ? "the cavity collapsed" : "the cavity blew up");
     return {Status::Code::Unphysical, out.str()};
   }
   return {};
