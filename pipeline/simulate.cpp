@@ -372,7 +372,9 @@ json estimate_error(const LoadedScene& scene, const sim::Model& model, const Sim
   auto failed = [](const std::string& which, const SimulateResult& r) {
     return json{{"error", "the run " + which + " failed: " + r.status.message}};
   };
-  const io::Surface coarse = diaphragm_surface(scene, run.end_inspiration_x);
+  if (run.end_inspiration_x.empty())
+    return json{{"error", "the run ends before the end of inspiration, where the error is estimated"}};
+  const io::Surface coarse = diaphragm_surface(scene, run.end_inspiration_x);   // no triangles: no diaphragm measure
   // 1. half the integration step, with the same integrator: the implicit step at half the time
   // step, the explicit one at half its safety factor (twice the substeps); the same particles, so
   // the change is per particle
@@ -405,10 +407,12 @@ json estimate_error(const LoadedScene& scene, const sim::Model& model, const Sim
     double wall_fine = 0, h_fine = 0;
     const SimulateResult f = rerun(fine, wall_fine, h_fine);
     if (!f.status.ok()) return failed("one refinement finer", f);
-    const registration::SurfaceDistance finer(diaphragm_surface(fine, f.end_inspiration_x));
     double far = 0;
-    for (const auto& t : coarse.triangles)
-      for (int p : t) far = std::max(far, finer.closest(run.end_inspiration_x[p]).distance);
+    if (!coarse.triangles.empty()) {
+      const registration::SurfaceDistance finer(diaphragm_surface(fine, f.end_inspiration_x));
+      for (const auto& t : coarse.triangles)
+        for (int p : t) far = std::max(far, finer.closest(run.end_inspiration_x[p]).distance);
+    }
     const double change = f.end_inspiration.measures.delta_V_ml - run.end_inspiration.measures.delta_V_ml;
     j["refine"] = {{"refine", fine.refine},
                    {"particles", fine.spec.geometry.positions.size()},
