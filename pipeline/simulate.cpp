@@ -375,17 +375,18 @@ json estimate_error(const LoadedScene& scene, const sim::Model& model, const Sim
   if (run.end_inspiration_x.empty())
     return json{{"error", "the run ends before the end of inspiration, where the error is estimated"}};
   const io::Surface coarse = diaphragm_surface(scene, run.end_inspiration_x);   // no triangles: no diaphragm measure
-  // 1. half the integration step, with the same integrator: the implicit step at half the time
-  // step, the explicit one at half its safety factor (twice the substeps); the same particles, so
-  // the change is per particle
+  // 1. half the integration step, with the same integrator: half the time step and half the
+  // explicit step's safety factor, so that the explicit step takes as many substeps per (halved)
+  // step as before, each half as long; the same particles, so the change is per particle
   LoadedScene half = scene;
   half.spec.integrator.type = model.integrator_type;
-  if (model.integrator_type == sim::IntegratorType::ImplicitEuler) half.spec.integrator.time_step /= 2;
-  else half.spec.integrator.safety /= 2;
+  half.spec.integrator.time_step /= 2;
+  half.spec.integrator.safety /= 2;
   double wall_half = 0, h_half = 0;
   const SimulateResult h = rerun(half, wall_half, h_half);
   if (!h.status.ok()) return failed("at half the step", h);
   const double h_run = model.integrator.time_step / model.substeps;
+  if (!(h_half < h_run)) return json{{"error", "the run at half the step did not take a shorter step"}};
   double moved = 0;
   for (const auto& t : coarse.triangles)
     for (int p : t) moved = std::max(moved, (run.end_inspiration_x[p] - h.end_inspiration_x[p]).norm());

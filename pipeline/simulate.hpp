@@ -37,8 +37,8 @@ struct SimulateResult {
 SimulateResult simulate(const LoadedScene& scene, const sim::Model& model, const SimulateOptions& options);
 
 // The error of a run's end-inspiration ΔV and diaphragm, estimated by running the scene again at
-// half its integration step with the same integrator (the error of a first-order integrator is
-// twice the change) and, with
+// half its integration step with the same integrator (half its time step and, for the explicit
+// step, half its safety factor; the error of a first-order integrator is twice the change) and, with
 // TimeStepAndRefine, one refinement finer (the change to it, as a second-order method's 4/3 of
 // it); the two add. JSON: delta_V_ml, diaphragm_max_mm, method, and each part's figures and time.
 nlohmann::json estimate_error(const LoadedScene& scene, const sim::Model& model, const SimulateResult& run,

@@ -524,6 +524,17 @@ double worst_volume_error(const Model& model, const std::vector<Vec3>& x) {
   return worst;
 }
 
+// The message compile refuses `spec` with; a failure when it accepts it.
+std::string compile_refusal(const SceneSpec& spec) {
+  try {
+    compile(spec);
+  } catch (const CompileError& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "compile accepted a scene it cannot integrate stably";
+  return "";
+}
+
 struct RunOutcome {
   int substeps = 0;
   long splits = 0;
@@ -596,14 +607,9 @@ TEST(Stability, StiffnessTimesMillion) {
   const RunOutcome own = run_to(spec, IntegratorType::SemiImplicitEuler, 0.5);
   scale_stiffness(spec, 1e6);
   spec.integrator.type = IntegratorType::SemiImplicitEuler;
-  try {
-    compile(spec);
-    ADD_FAILURE() << "compile accepted an explicit step it cannot keep stable";
-  } catch (const CompileError& e) {
-    const std::string what = e.what();
-    EXPECT_NE(what.find("time_step"), std::string::npos) << what;
-    EXPECT_NE(what.find("implicit"), std::string::npos) << what;
-  }
+  const std::string what = compile_refusal(spec);
+  EXPECT_NE(what.find("time_step"), std::string::npos) << what;
+  EXPECT_NE(what.find("implicit"), std::string::npos) << what;
   for (IntegratorType type : {IntegratorType::ImplicitEuler, IntegratorType::Auto}) {
     const RunOutcome stiff = run_to(spec, type, 0.5);
     EXPECT_EQ(stiff.substeps, 1);
@@ -707,14 +713,9 @@ TEST(Stability, RefusesWhatItCannotSubstep) {
   scale_stiffness(spec, 1000);
   spec.integrator.max_substeps = 1;
   spec.integrator.type = IntegratorType::SemiImplicitEuler;
-  try {
-    compile(spec);
-    ADD_FAILURE() << "compile accepted a scene it cannot integrate stably";
-  } catch (const CompileError& e) {
-    const std::string what = e.what();
-    EXPECT_NE(what.find("time_step"), std::string::npos) << what;
-    EXPECT_NE(what.find("substeps"), std::string::npos) << what;
-  }
+  const std::string what = compile_refusal(spec);
+  EXPECT_NE(what.find("time_step"), std::string::npos) << what;
+  EXPECT_NE(what.find("substeps"), std::string::npos) << what;
 }
 
 }  // namespace

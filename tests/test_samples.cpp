@@ -280,7 +280,7 @@ TEST(ErrorEstimate, TheTimeStepErrorOfThePaperModelIsWithinAFactorTwo) {
   const auto& e = run.summary["error_estimate"];
   ASSERT_TRUE(e.contains("delta_V_ml")) << e.dump();
   EXPECT_NEAR(e["time_step"]["halved_substep_s"].get<double>(), e["time_step"]["substep_s"].get<double>() / 2,
-              0.35 * e["time_step"]["substep_s"].get<double>());
+              1e-12 * e["time_step"]["substep_s"].get<double>());
   auto fine = scene;
   fine.spec.integrator.safety /= 16;
   fine.spec.integrator.type = sim::IntegratorType::SemiImplicitEuler;   // the scene's own integrator
