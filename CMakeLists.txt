@@ -20,12 +20,14 @@ find_package(CLI11 REQUIRED)
 find_package(assimp REQUIRED)
 find_package(CGAL REQUIRED)
 find_package(Ceres REQUIRED)
+find_package(OpenSSL REQUIRED)
 
 # One library per top-level folder: io (files), registration (distance queries, alignment and
 # elastic matching), sim (the discrete model, knows no files), pipeline (stages, scene files,
-# command line, reports).
+# command line), report (the HTML page and its pictures).
 add_subdirectory(io)
 add_subdirectory(registration)
+add_subdirectory(report)
 add_subdirectory(sim)
 add_subdirectory(pipeline)
 

@@ -1,6 +1,6 @@
-// Internal to phrenic_io (io/surface_io.cpp and the tests include it; nothing else should): the
-// one place that sees assimp. This header does not include assimp, so including it needs no
-// assimp include path.
+// Internal to phrenic_io (io/surface_io.cpp, io/format_stl.cpp and the tests include it; nothing
+// else should): the one place that sees assimp. This header does not include assimp, so including
+// it needs no assimp include path.
 //
 // read_surface() uses assimp for STL (ASCII and binary) and glTF/GLB. OBJ, PLY and OFF have
 // phrenic's own readers, although assimp reads them too, because assimp (Debian's libassimp is

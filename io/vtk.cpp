@@ -1,10 +1,14 @@
+// VTK XML PolyData and PVD (see vtk.hpp). The regions of a Surface travel as VTK keeps labels:
+// triangle_region as the cell data array Region (Int32, one value per cell in VTK's cell order,
+// Verts, Lines, Polys: -1 on the line cells), region_names as the field data string array
+// RegionNames (ASCII: each name's bytes as numbers, each name ended by a 0, as VTK writes them).
 #include "io/vtk.hpp"
 #include "io/xml_util.hpp"
 
+#include "io/atomic_write.hpp"
 #include "io/errors.hpp"
 
 #include <pugixml.hpp>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
@@ -12,10 +16,8 @@
 #include <climits>
 #include <cmath>
 #include <cstdint>
-#include <cstdio>
 #include <cstring>
 #include <fstream>
-#include <functional>
 #include <iomanip>
 #include <locale>
 #include <sstream>
@@ -38,28 +40,15 @@ std::string to_text(double value) {
   return out.str();
 }
 
-// Writes through `fill` to "<path>.tmp-<pid>" and renames that onto path, so readers never see
-// a partial file. On any failure the temporary is removed.
-void write_atomically(const std::string& path, const std::function<void(std::ostream&)>& fill) {
-  const std::string tmp = path + ".tmp-" + std::to_string(::getpid());
-  try {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) {
-      throw std::runtime_error(path + ": cannot create " + tmp + ": " + std::strerror(errno));
-    }
-    out.imbue(std::locale::classic());
-    out << std::setprecision(17);
-    fill(out);
-    out.close();
-    if (!out) throw std::runtime_error(path + ": writing " + tmp + " failed");
-    if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-      throw std::runtime_error(path + ": cannot rename " + tmp + " onto it: " +
-                               std::strerror(errno));
-    }
-  } catch (...) {
-    std::remove(tmp.c_str());
-    throw;
-  }
+// Writes through `fill` (doubles at 17 digits, whatever the locale) with io::write_atomically, so
+// readers never see a partial file.
+template <class Fill>
+void write_text_atomically(const std::string& path, const Fill& fill) {
+  std::ostringstream out;
+  out.imbue(std::locale::classic());
+  out << std::setprecision(17);
+  fill(out);
+  write_atomically(path, out.str());
 }
 
 void require_finite(const std::string& path, const std::string& array, double value,
@@ -82,6 +71,29 @@ void check_cells(const std::string& path, const char* kind,
   }
 }
 
+// Region labels, when there are any: one per triangle, each naming one of region_names, and names
+// without a NUL (which ends a name in RegionNames).
+void check_regions(const std::string& path, const Surface& surface) {
+  if (surface.triangle_region.empty()) return;
+  const std::size_t n_names = surface.region_names.size();
+  if (surface.triangle_region.size() != surface.triangles.size()) {
+    throw std::invalid_argument(path + ": " + std::to_string(surface.triangle_region.size()) +
+                                " region labels for " + std::to_string(surface.triangles.size()) +
+                                " triangles");
+  }
+  for (std::size_t t = 0; t < surface.triangle_region.size(); ++t) {
+    const int r = surface.triangle_region[t];
+    if (r >= 0 && static_cast<std::size_t>(r) < n_names) continue;
+    throw std::invalid_argument(path + ": triangle " + std::to_string(t) + " has region " +
+                                std::to_string(r) + " but there are " + std::to_string(n_names) +
+                                " region names");
+  }
+  for (std::size_t r = 0; r < n_names; ++r) {
+    if (surface.region_names[r].find('\0') == std::string::npos) continue;
+    throw std::invalid_argument(path + ": region name " + std::to_string(r) + " holds a NUL byte");
+  }
+}
+
 // Everything write_vtp() refuses, checked before anything is written.
 void check_writable(const std::string& path, const Surface& surface) {
   const std::size_t n = surface.vertices.size();
@@ -101,6 +113,7 @@ void check_writable(const std::string& path, const Surface& surface) {
   }
   check_cells(path, "triangle", surface.triangles, n);
   check_cells(path, "line", surface.lines, n);
+  check_regions(path, surface);
 }
 
 constexpr const char* kArrayIndent = "          ";
@@ -160,13 +173,42 @@ void write_point_data(std::ostream& out, const std::vector<DataArray>& arrays) {
   out << "      </PointData>\n";
 }
 
+// RegionNames, a string array of the dataset's field data: each name as its bytes (as signed
+// chars, the way VTK writes a string array in ASCII) and a 0, one name to a row.
+void write_region_names(std::ostream& out, const std::vector<std::string>& names) {
+  out << "    <FieldData>\n"
+      << "      <DataArray type=\"String\" Name=\"RegionNames\" NumberOfTuples=\"" << names.size()
+      << "\" format=\"ascii\">\n";
+  for (const std::string& name : names) {
+    out << "        ";
+    for (char c : name) out << int(static_cast<signed char>(c)) << ' ';
+    out << "0\n";
+  }
+  out << "      </DataArray>\n"
+      << "    </FieldData>\n";
+}
+
+// Region, one value per cell in VTK's cell order: the line cells (-1), then the triangles.
+void write_region_cells(std::ostream& out, const Surface& surface) {
+  std::vector<std::int32_t> region(surface.lines.size(), -1);
+  region.insert(region.end(), surface.triangle_region.begin(), surface.triangle_region.end());
+  out << "      <CellData>\n";
+  begin_array(out, "Int32", "Region", 1);
+  write_rows(out, region.data(), region.size(), 10);
+  end_array(out);
+  out << "      </CellData>\n";
+}
+
 void write_polydata(std::ostream& out, const Surface& surface) {
+  const bool regions = !surface.triangle_region.empty();
   out << "<?xml version=\"1.0\"?>\n"
       << "<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\">\n"
-      << "  <PolyData>\n"
-      << "    <Piece NumberOfPoints=\"" << surface.vertices.size() << "\" NumberOfPolys=\""
+      << "  <PolyData>\n";
+  if (regions) write_region_names(out, surface.region_names);
+  out << "    <Piece NumberOfPoints=\"" << surface.vertices.size() << "\" NumberOfPolys=\""
       << surface.triangles.size() << "\" NumberOfLines=\"" << surface.lines.size() << "\">\n";
   write_point_data(out, surface.point_data);
+  if (regions) write_region_cells(out, surface);
   write_points(out, surface.vertices);
   write_cells(out, "Lines", surface.lines);
   write_cells(out, "Polys", surface.triangles);
@@ -184,7 +226,7 @@ void write_polydata(std::ostream& out, const Surface& surface) {
 
 // "<Polys><DataArray Name='offsets'>": an array and the element holding it.
 std::string describe(const pugi::xml_node& array) {
-  std::string text = "<" + std::string(array.parent().name()) + "><DataArray";
+  std::string text = "<" + std::string(array.parent().name()) + "><" + array.name();
   if (const auto name = array.attribute("Name")) {
     text += " Name='" + std::string(name.value()) + "'";
   }
@@ -432,8 +474,76 @@ std::vector<DataArray> read_point_data(const std::string& path, const pugi::xml_
   return arrays;
 }
 
+// RegionNames from the dataset's <FieldData>: names, each ended by a 0, their bytes as numbers
+// (-128..255: VTK writes them as signed chars). A <DataArray>, as write_vtp() writes it, or an
+// <Array>, as VTK 9 writes a string array. Empty when the file has none.
+std::vector<std::string> read_region_names(const std::string& path, const pugi::xml_node& polydata) {
+  const pugi::xml_node fields = polydata.child("FieldData");
+  pugi::xml_node node = fields.find_child_by_attribute("DataArray", "Name", "RegionNames");
+  if (!node) node = fields.find_child_by_attribute("Array", "Name", "RegionNames");
+  if (!node) return {};
+  const std::string type = array_type(path, node);
+  if (type != "String") fail(path, describe(node) + " type='" + type + "' (expected String)");
+  const std::vector<std::int64_t> codes =
+      parse_numbers<std::int64_t>(node.child_value(), path + ": " + describe(node));
+  std::vector<std::string> names;
+  std::string name;
+  for (std::size_t i = 0; i < codes.size(); ++i) {
+    if (codes[i] < -128 || codes[i] > 255) {
+      fail(path, describe(node) + " value " + std::to_string(i) + " (" + std::to_string(codes[i]) +
+                     ") is not a byte (-128..255)");
+    }
+    if (codes[i] == 0) {
+      names.push_back(std::move(name));
+      name.clear();
+    } else {
+      name += static_cast<char>(codes[i]);
+    }
+  }
+  if (!name.empty()) fail(path, describe(node) + ": the last name is not ended by a 0");
+  if (const pugi::xml_attribute tuples = node.attribute("NumberOfTuples")) {
+    if (tuples.as_llong(-1) != static_cast<long long>(names.size())) {
+      fail(path, describe(node) + " holds " + std::to_string(names.size()) +
+                     " names but NumberOfTuples='" + tuples.value() + "'");
+    }
+  }
+  return names;
+}
+
+// The Region cell array, one value per cell (Verts, Lines, then Polys, as VTK orders cells): the
+// triangles' values, each an index into `names`. Empty when the piece has no Region array.
+std::vector<int> read_triangle_regions(const std::string& path, const pugi::xml_node& piece,
+                                       std::size_t n_triangles,
+                                       const std::vector<std::string>& names) {
+  const pugi::xml_node node =
+      piece.child("CellData").find_child_by_attribute("DataArray", "Name", "Region");
+  if (!node) return {};
+  if (components_of(path, node) != 1) fail(path, describe(node) + " must have 1 component");
+  const std::vector<std::int64_t> values = read_integers(path, node);
+  const int n_verts = count_attribute(path, piece, "NumberOfVerts", false);
+  const int n_lines = count_attribute(path, piece, "NumberOfLines", false);
+  const std::size_t before = static_cast<std::size_t>(n_verts) + n_lines;
+  check_count(path, node, values.size(), before + n_triangles,
+              "one per cell: NumberOfVerts=" + std::to_string(n_verts) + " + NumberOfLines=" +
+                  std::to_string(n_lines) + " + NumberOfPolys=" + std::to_string(n_triangles));
+  std::vector<int> regions(n_triangles);
+  for (std::size_t t = 0; t < n_triangles; ++t) {
+    const std::int64_t r = values[before + t];
+    if (r < 0 || static_cast<std::uint64_t>(r) >= names.size()) {
+      const std::string range = names.empty()
+                                    ? "the file has no <FieldData><DataArray Name='RegionNames'>"
+                                    : "0.." + std::to_string(names.size() - 1);
+      fail(path, describe(node) + " value " + std::to_string(r) + " of polygon " +
+                     std::to_string(t) + " is not an index into RegionNames (" + range + ")");
+    }
+    regions[t] = static_cast<int>(r);
+  }
+  return regions;
+}
+
 // The one <Piece> of a PolyData file. Verts need nothing (their points are in vertices
-// anyway); strips, cell data and field data have no place in a Surface and are not read.
+// anyway); strips, and cell and field data other than Region and RegionNames, have no place in
+// a Surface and are not read.
 pugi::xml_node the_piece(const std::string& path, const pugi::xml_document& doc) {
   const pugi::xml_node root = doc.child("VTKFile");
   if (!root || std::strcmp(root.attribute("type").value(), "PolyData") != 0) {
@@ -452,7 +562,7 @@ pugi::xml_node the_piece(const std::string& path, const pugi::xml_document& doc)
 
 void write_vtp(const std::string& path, const Surface& surface) {
   check_writable(path, surface);
-  write_atomically(path, [&](std::ostream& out) { write_polydata(out, surface); });
+  write_text_atomically(path, [&](std::ostream& out) { write_polydata(out, surface); });
 }
 
 Surface read_vtp(const std::string& path) {
@@ -465,6 +575,9 @@ Surface read_vtp(const std::string& path) {
   surface.triangles = read_triangles(path, piece, n_points);
   surface.lines = read_segments(path, piece, n_points);
   surface.point_data = read_point_data(path, piece, n_points);
+  std::vector<std::string> names = read_region_names(path, piece.parent());
+  surface.triangle_region = read_triangle_regions(path, piece, surface.triangles.size(), names);
+  if (!surface.triangle_region.empty()) surface.region_names = std::move(names);
   return surface;
 }
 
@@ -475,7 +588,7 @@ void write_pvd(const std::string& path, const std::vector<PvdEntry>& entries) {
                                   " has a non-finite time (" + to_text(entries[i].time) + ")");
     }
   }
-  write_atomically(path, [&](std::ostream& out) {
+  write_text_atomically(path, [&](std::ostream& out) {
     out << "<?xml version=\"1.0\"?>\n"
         << "<VTKFile type=\"Collection\" version=\"0.1\">\n"
         << "  <Collection>\n";

@@ -453,4 +453,17 @@ io::Surface read_measurable_surface(const std::string& path) {
   return s;
 }
 
+// The surface with its distances to the other one as per-vertex arrays (replacing any of the same name).
+io::Surface with_distances(io::Surface s, const DirectedStats& d) {
+  auto put = [&](const std::string& name, const std::vector<double>& values) {
+    s.point_data.erase(std::remove_if(s.point_data.begin(), s.point_data.end(),
+                                      [&](const io::DataArray& a) { return a.name == name; }),
+                       s.point_data.end());
+    if (!values.empty()) s.point_data.push_back({name, 1, values});
+  };
+  put("Distance", d.vertex_distance);
+  put("Signed", d.vertex_signed);
+  return s;
+}
+
 }  // namespace phrenic::pipeline

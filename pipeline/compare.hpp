@@ -123,6 +123,10 @@ CompareResult compare_surfaces(const io::Surface& predicted, const io::Surface& 
 // The JSON of `phrenic compare` (keys in docs/compare.md); stable key order.
 nlohmann::json compare_json(const CompareResult& result, const CompareOptions& options);
 
+// The surface with its distances to the other one as per-vertex arrays Distance and Signed
+// (replacing any of those names): what `phrenic compare --out` writes.
+io::Surface with_distances(io::Surface surface, const DirectedStats& distances);
+
 // A surface file (io::read_surface) with at least one triangle of positive area, the input of
 // compare and of a fit's reference; io::InputError naming the file otherwise.
 io::Surface read_measurable_surface(const std::string& path);

@@ -3,10 +3,44 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <stdexcept>
+#include <openssl/evp.h>
 #include <unistd.h>
 
 namespace phrenic::pipeline {
+
+namespace {
+
+std::string hex_digest(const std::string& what, const std::function<bool(EVP_MD_CTX*)>& feed) {
+  EVP_MD_CTX* ctx = EVP_MD_CTX_new();
+  unsigned char digest[EVP_MAX_MD_SIZE];
+  unsigned int size = 0;
+  const bool ok = ctx && EVP_DigestInit_ex(ctx, EVP_sha256(), nullptr) && feed(ctx) && EVP_DigestFinal_ex(ctx, digest, &size);
+  EVP_MD_CTX_free(ctx);
+  if (!ok) throw std::runtime_error("cannot hash " + what);
+  static const char* hex = "0123456789abcdef";
+  std::string out;
+  for (unsigned int i = 0; i < size; ++i) out += {hex[digest[i] >> 4], hex[digest[i] & 15]};
+  return out;
+}
+
+}  // namespace
+
+std::string sha256_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read " + path);
+  return hex_digest(path, [&](EVP_MD_CTX* ctx) {
+    char buffer[1 << 16];
+    while (in.read(buffer, sizeof buffer) || in.gcount() > 0)
+      if (!EVP_DigestUpdate(ctx, buffer, size_t(in.gcount()))) return false;
+    return in.eof();
+  });
+}
+
+std::string sha256_text(const std::string& text) {
+  return hex_digest("text", [&](EVP_MD_CTX* ctx) { return EVP_DigestUpdate(ctx, text.data(), text.size()) == 1; });
+}
 
 void write_file_atomically(const std::string& path, const std::string& text) {
   const std::string temporary = path + ".tmp-" + std::to_string(::getpid());

@@ -7,6 +7,11 @@
 
 namespace phrenic::pipeline {
 
+// SHA-256 (hex) of a file's bytes, or of text: the run's cache keys and its provenance.
+// std::runtime_error naming the path when the file cannot be read.
+std::string sha256_file(const std::string& path);
+std::string sha256_text(const std::string& text);
+
 // Writes text to path.tmp-PID, then renames it onto path; throws std::runtime_error naming the
 // path when it cannot, leaving no temporary behind.
 void write_file_atomically(const std::string& path, const std::string& text);

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <sstream>
 
-#include <yaml-cpp/yaml.h>
 
 #include "io/errors.hpp"
 #include "pipeline/fit.hpp"
@@ -113,15 +112,15 @@ ParameterInfo describe_parameter(const sim::SceneSpec& spec, const std::string& 
   p.name = name;
   p.value = *value;
   const auto [kind, what] = split(name);
-  if (name == "active_tension") p = {name, "N/mm", {"fibres", "active_tension"}, *value};
-  else if (name == "k_muscle") p = {name, "g/s^2", {"fibres", "k_muscle"}, *value};
-  else if (name == "damping") p = {name, "1/s", {"integrator", "damping"}, *value};
-  else if (kind == "bending_rigidity") p = {name, "N mm", {"materials", what, "bending_rigidity"}, *value};
-  else if (kind == "membrane_modulus") p = {name, "N/mm", {"materials", what, "membrane_modulus"}, *value};
-  else if (kind == "k_elasticity") p = {name, "g/s^2", {"materials", what, "k_elasticity"}, *value};
-  else if (kind == "stiffness") p = {name, "1", {"stiffness", what, "factor"}, *value};
-  else if (kind == "pressure") p = {name, "Pa", {"volumes", what, "pressure"}, *value};
-  else if (kind == "elastance") p = {name, "Pa/mm^3", {"volumes", what, "elastance"}, *value};
+  if (name == "active_tension") p = {name, "N/mm", *value};
+  else if (name == "k_muscle") p = {name, "g/s^2", *value};
+  else if (name == "damping") p = {name, "1/s", *value};
+  else if (kind == "bending_rigidity") p = {name, "N mm", *value};
+  else if (kind == "membrane_modulus") p = {name, "N/mm", *value};
+  else if (kind == "k_elasticity") p = {name, "g/s^2", *value};
+  else if (kind == "stiffness") p = {name, "1", *value};
+  else if (kind == "pressure") p = {name, "Pa", *value};
+  else if (kind == "elastance") p = {name, "Pa/mm^3", *value};
   if (kind == "pressure") {
     p.positive = false;
     p.scale = std::max(100.0, std::abs(p.value));
@@ -142,18 +141,6 @@ void set_parameter(sim::SceneSpec& spec, const std::string& name, double value) 
   double* s = slot(spec, name);
   if (!s) throw io::InputError("the scene has no parameter '" + name + "'");
   *s = value;
-}
-
-void set_parameter_yaml(YAML::Node root, const ParameterInfo& info, double value) {
-  const std::vector<std::string>& keys = info.yaml_keys;
-  if (keys.size() > 1 && (keys[0] == "materials" || keys[0] == "stiffness" || keys[0] == "volumes") &&
-      !static_cast<const YAML::Node&>(root)[keys[0]][keys[1]])
-    throw io::InputError("fitted.yaml: " + info.name + ": the scene states " + keys[0] + " '" + keys[1] +
-                         "' under a pattern only; give it a key of its own to fit it");
-  // yaml-cpp nodes are handles: assigning a child through a copy changes the tree
-  std::vector<YAML::Node> path{root};
-  for (size_t k = 0; k + 1 < keys.size(); ++k) path.push_back(path.back()[keys[k]]);
-  path.back()[keys.back()] = value;
 }
 
 std::optional<double> parse_finite(const std::string& text) {

@@ -1,5 +1,5 @@
 // The scene parameters a fit may free, by name: what each one is, its unit and default bounds,
-// and how it is set in a SceneSpec (to simulate) and in the scene's YAML (to write fitted.yaml).
+// and how it is set in a SceneSpec (to simulate; fitted.yaml is that spec, written by scene_yaml).
 //
 // Names (docs/fit.md): active_tension | k_muscle, bending_rigidity.C, membrane_modulus.C,
 // k_elasticity.C (C a component with a material), stiffness.R (a stiffness region's factor),
@@ -10,16 +10,11 @@
 
 #include "sim/spec.hpp"
 
-namespace YAML {
-class Node;
-}
-
 namespace phrenic::pipeline {
 
 struct ParameterInfo {
   std::string name;
   std::string unit;
-  std::vector<std::string> yaml_keys;   // where fitted.yaml states it: {materials, diaphragme, bending_rigidity}
   double value = 0;         // the scene's own value
   double lower = 0, upper = 0;   // default bounds
   // Positive by nature (a stiffness, a tension): fitted on a log scale, bounds > 0. Otherwise
@@ -35,7 +30,7 @@ std::vector<std::string> parameter_names(const sim::SceneSpec& spec);
 // that encloses a constrained volume with it (the abdomen): what `phrenic fit` frees by default.
 std::vector<std::string> default_free_parameters(const sim::SceneSpec& spec);
 
-// The parameter's unit, YAML path, present value and default bounds (positive ones: value / 10
+// The parameter's unit, present value and default bounds (positive ones: value / 10
 // to value × 10; pressures: ±5000 Pa around the value). io::InputError naming `name` and listing
 // the scene's parameters when the scene has no such parameter.
 ParameterInfo describe_parameter(const sim::SceneSpec& spec, const std::string& name);
@@ -43,8 +38,5 @@ ParameterInfo describe_parameter(const sim::SceneSpec& spec, const std::string& 
 // Sets the parameter in the spec (the name must be one describe_parameter knows).
 void set_parameter(sim::SceneSpec& spec, const std::string& name, double value);
 
-// Sets the parameter at its path in a scene file's YAML root; io::InputError when the file states
-// the material under a pattern only (e.g. "rib_*"), which fitted.yaml cannot single out.
-void set_parameter_yaml(YAML::Node root, const ParameterInfo& info, double value);
 
 }  // namespace phrenic::pipeline

@@ -1,6 +1,4 @@
 // fit.json and fitted.yaml: what a fit writes.
-#include <yaml-cpp/yaml.h>
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -19,30 +17,14 @@ json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr
 }  // namespace
 
 std::string fitted_scene_yaml(const LoadedScene& scene, const FitResult& result, const std::string& folder) {
-  YAML::Node root = YAML::Clone(YAML::LoadFile(scene.path));
-  root["name"] = scene.spec.name + "-fitted";
-  const fs::path here = fs::absolute(folder);
-  // a path the scene gave as absolute stays so; a relative one is made relative to the new folder
-  auto moved = [&](const YAML::Node& node) {
-    const fs::path given(node.as<std::string>());
-    if (given.is_absolute()) return given.string();
-    const fs::path p = fs::relative(fs::absolute(fs::path(scene.path).parent_path() / given), here);
-    return p.empty() ? fs::absolute(fs::path(scene.path).parent_path() / given).string() : p.string();
-  };
-  root["geometry"]["pml"] = moved(root["geometry"]["pml"]);
-  if (root["loads"]) root["loads"] = moved(root["loads"]);
-  for (size_t j = 0; j < result.names.size(); ++j) {
-    // a refined per-particle stiffness is the file's times the refinement's factor (scene.hpp)
-    const bool per_particle = result.names[j].rfind("k_elasticity.", 0) == 0;
-    set_parameter_yaml(root, describe_parameter(scene.spec, result.names[j]),
-                       per_particle ? result.value[j] / scene.per_particle_scale : result.value[j]);
-  }
-  YAML::Emitter out;
-  out.SetDoublePrecision(17);
-  out << root;
-  std::string header = "# " + scene.spec.name + " with parameters fitted by phrenic fit (see fit.json):";
-  for (size_t j = 0; j < result.names.size(); ++j) header += (j ? ", " : " ") + result.names[j];
-  return header + "\n" + out.c_str() + "\n";
+  // the PML by a path relative to the new folder (an absolute one stays so)
+  const fs::path here = fs::absolute(folder), pml = fs::absolute(scene.geometry_path);
+  const fs::path relative = fs::path(scene.geometry_path).is_absolute() ? fs::path() : fs::relative(pml, here);
+  LoadedScene fitted = with_parameters(scene, result.names, result.value);
+  fitted.spec.name = scene.spec.name + "-fitted";
+  std::string comment = scene.spec.name + " with parameters fitted by phrenic fit (see fit.json):";
+  for (size_t j = 0; j < result.names.size(); ++j) comment += (j ? ", " : " ") + result.names[j];
+  return scene_yaml(fitted.spec, relative.empty() ? pml.string() : relative.string(), scene.refine, scene.per_particle_scale, comment);
 }
 
 json fit_json(const FitResult& r, const FitTargets& targets, const FitOptions& options) {

@@ -21,6 +21,7 @@
 #include "pipeline/files.hpp"
 #include "pipeline/mesh_stage.hpp"
 #include "pipeline/register.hpp"
+#include "pipeline/run.hpp"
 #include "pipeline/scene.hpp"
 #include "pipeline/simulate.hpp"
 #include "registration/distance.hpp"
@@ -178,24 +179,13 @@ int run_distance(const std::string& surface_path, const std::string& points_path
   return 0;
 }
 
-// The surface with its distances to the other one as per-vertex arrays (replacing any of the same name).
-io::Surface with_distances(io::Surface s, const pipeline::DirectedStats& d) {
-  auto put = [&](const std::string& name, const std::vector<double>& values) {
-    s.point_data.erase(std::remove_if(s.point_data.begin(), s.point_data.end(),
-                                      [&](const io::DataArray& a) { return a.name == name; }),
-                       s.point_data.end());
-    if (!values.empty()) s.point_data.push_back({name, 1, values});
-  };
-  put("Distance", d.vertex_distance);
-  put("Signed", d.vertex_signed);
-  return s;
-}
-
 int run_compare(const std::string& predicted_path, const std::string& reference_path, const std::string& out_dir,
                 const pipeline::CompareOptions& options, bool quiet) {
   if (!(options.density_per_mm2 > 0) || !std::isfinite(options.density_per_mm2))
     throw io::InputError("--sample-density: expected a number of samples per mm² > 0, got " + text(options.density_per_mm2));
   if (!(options.cutoff_mm >= 0)) throw io::InputError("--cutoff: expected a distance ≥ 0 mm, got " + text(options.cutoff_mm));
+  for (double t : options.tolerances_mm)
+    if (!(t >= 0) || !std::isfinite(t)) throw io::InputError("--tolerances: expected distances ≥ 0 mm, got " + text(t));
   check_threads(options.threads);
   if (!out_dir.empty() && fs::exists(out_dir) && !fs::is_directory(out_dir))
     throw io::InputError("--out " + out_dir + ": exists and is not a folder");
@@ -213,7 +203,7 @@ int run_compare(const std::string& predicted_path, const std::string& reference_
   try {
     for (const auto& [name, surface, d] : {std::tuple{"predicted.vtp", &predicted, &r.predicted_to_reference},
                                            std::tuple{"reference.vtp", &reference, &r.reference_to_predicted}}) {
-      io::write_surface((dir / name).string(), with_distances(*surface, *d));
+      io::write_surface((dir / name).string(), pipeline::with_distances(*surface, *d));
       written.push_back(dir / name);
     }
     pipeline::write_file_atomically((dir / "compare.json").string(), j.dump(2) + "\n");
@@ -361,6 +351,8 @@ int main(int argc, char** argv) {
   compare->add_option("--sample-density", compare_options.density_per_mm2, "area samples per mm² (default 2; at most about 1e6 per surface)");
   compare->add_option("--seed", compare_options.seed, "seed of the area sampling (default 1)");
   compare->add_option("--cutoff", compare_options.cutoff_mm, "mm: farther than this a point has no counterpart (default 10)");
+  compare->add_option("--tolerances", compare_options.tolerances_mm, "mm, comma-separated: the distances within_mm and surface Dice are taken at (default 1,2,3)")
+      ->delimiter(',');
   compare->add_option("--threads", compare_options.threads, "threads (0: every core)");
   compare->add_flag("--quiet", quiet, "no report on stderr");
 
@@ -420,6 +412,14 @@ int main(int argc, char** argv) {
   predicting->add_option("--threads", pred.threads, "simulations at once (0: every core)");
   predicting->add_flag("--quiet", pred.quiet, "no progress on stderr");
 
+  std::string case_path;
+  pipeline::RunOptions run_options;
+  CLI::App* running = app.add_subcommand("run", "The whole pipeline for one case: check, register, fit, simulate, predict, compare, report.html");
+  running->add_option("CASE", case_path, "case file (.yaml, docs/case.md)")->required();
+  running->add_option("--out", run_options.out_dir, "folder for report.json, report.html and the stages' folders")->required();
+  running->add_option("--threads", run_options.threads, "threads (default: the case's; 0: every core)");
+  running->add_flag("--quiet", run_options.quiet, "no progress on stderr");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -441,6 +441,10 @@ int main(int argc, char** argv) {
     if (*registration) return run_register(reg);
     if (*fitting) return pipeline::run_fit(fit);
     if (*predicting) return pipeline::run_predict(pred);
+    if (*running) {
+      if (run_options.threads < -1) check_threads(run_options.threads);
+      return pipeline::run_case(case_path, run_options);
+    }
   } catch (const io::InputError& e) {
     std::cerr << "error: " << e.what() << "\n";
     return 2;

@@ -388,6 +388,9 @@ PredictResult predict(const LoadedScene& scene, const io::Trace& trace, const Pr
     io::Surface phase;
     phase.triangles = s.diaphragm.triangles;
     phase.vertices = phase_mean(rec, b);
+    // one region, the diaphragm's component, as the simulate frames name it (their Region array)
+    phase.triangle_region.assign(phase.triangles.size(), 0);
+    phase.region_names = {scene.spec.measures.diaphragm};
     if (!moved.empty()) {
       std::vector<std::vector<Vec3>> dx;
       for (const auto& m : moved) {

@@ -57,4 +57,8 @@ struct PredictResult {
 // cannot be reached with A ≤ 1.
 PredictResult predict(const LoadedScene& scene, const io::Trace& trace, const PredictOptions& options);
 
+// The prediction's folder, written atomically: phases/phase_00.vtp … phase_90.vtp, phases.pvd,
+// envelope.vtp, apex.csv, summary.json, predict.json.
+void write_prediction(const std::string& out_dir, const PredictResult& result);
+
 }  // namespace phrenic::pipeline

@@ -15,6 +15,24 @@ namespace phrenic::pipeline {
 
 namespace fs = std::filesystem;
 
+void write_prediction(const std::string& out_dir, const PredictResult& r) {
+  const fs::path dir(out_dir);
+  const StagingFolder partial(dir);
+  fs::create_directories(partial / "phases");
+  std::vector<io::PvdEntry> entries;
+  for (size_t b = 0; b < r.phases.size(); ++b) {
+    const std::string name = r.json["phases"][b]["file"].get<std::string>();
+    io::write_vtp((partial / name).string(), r.phases[b]);
+    entries.push_back({double(10 * b), name});
+  }
+  io::write_pvd((partial / "phases.pvd").string(), entries);
+  io::write_vtp((partial / "envelope.vtp").string(), r.envelope);
+  write_file_atomically((partial / "apex.csv").string(), r.apex_csv);
+  write_file_atomically((partial / "summary.json").string(), r.summary.dump(2) + "\n");
+  write_file_atomically((partial / "predict.json").string(), r.json.dump(2) + "\n");
+  partial.publish({"phases", "phases.pvd", "envelope.vtp", "apex.csv", "summary.json", "predict.json"});
+}
+
 int run_predict(const PredictArgs& a) {
   if (a.out_dir.empty()) throw io::InputError("--out: required (the folder for predict.json and the phases)");
   if (fs::exists(a.out_dir) && !fs::is_directory(a.out_dir)) throw io::InputError("--out " + a.out_dir + ": exists and is not a folder");
@@ -50,21 +68,8 @@ int run_predict(const PredictArgs& a) {
   r.json["scene"] = a.scene;
   if (!a.fit.empty()) r.json["fit"] = a.fit;
 
+  write_prediction(a.out_dir, r);
   const fs::path dir(a.out_dir);
-  const StagingFolder partial(dir);
-  fs::create_directories(partial / "phases");
-  std::vector<io::PvdEntry> entries;
-  for (size_t b = 0; b < r.phases.size(); ++b) {
-    const std::string name = r.json["phases"][b]["file"].get<std::string>();
-    io::write_vtp((partial / name).string(), r.phases[b]);
-    entries.push_back({double(10 * b), name});
-  }
-  io::write_pvd((partial / "phases.pvd").string(), entries);
-  io::write_vtp((partial / "envelope.vtp").string(), r.envelope);
-  write_file_atomically((partial / "apex.csv").string(), r.apex_csv);
-  write_file_atomically((partial / "summary.json").string(), r.summary.dump(2) + "\n");
-  write_file_atomically((partial / "predict.json").string(), r.json.dump(2) + "\n");
-  partial.publish({"phases", "phases.pvd", "envelope.vtp", "apex.csv", "summary.json", "predict.json"});
   if (!a.quiet) {
     const auto& j = r.json;
     std::cerr << "predict: " << j["breaths"] << " breaths over " << j["duration_s"].get<double>() << " s in "

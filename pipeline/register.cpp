@@ -233,7 +233,8 @@ std::optional<registration::AnatomicalAxes> axes_from_measures(const sim::Measur
 
 }  // namespace
 
-RegisterTemplate load_template(const std::string& path, const std::string& axes_code, const std::string& diaphragm) {
+RegisterTemplate load_template(const std::string& path, const std::string& axes_code, const std::string& diaphragm,
+                               int extra_refine) {
   RegisterTemplate t;
   t.path = path;
   const std::string ext = lower(fs::path(path).extension().string());
@@ -242,7 +243,7 @@ RegisterTemplate load_template(const std::string& path, const std::string& axes_
     std::string requested = diaphragm, how = "--diaphragm";
     std::string pml_path = path;
     if (t.form == TemplateForm::Scene) {
-      t.scene = load_scene(path);
+      t.scene = load_scene(path, extra_refine);
       pml_path = t.scene->geometry_path;
       if (requested.empty() && !t.scene->spec.measures.diaphragm.empty()) {
         requested = t.scene->spec.measures.diaphragm;

@@ -79,8 +79,10 @@ struct RegisterInputs {
 // region named `diaphragm`). `diaphragm` and `axes_code` ("" = as above) override. A component
 // without triangles of its own (CamiTK's node lists) takes the triangles among its particles.
 // io::InputError for a template without a diaphragm, an ambiguous one, or an unknown axes code.
+// `extra_refine`: a scene refined that many times more than it says (the registered model then
+// holds the particles at that resolution).
 RegisterTemplate load_template(const std::string& path, const std::string& axes_code = "",
-                               const std::string& diaphragm = "");
+                               const std::string& diaphragm = "", int extra_refine = 0);
 // A plain surface as a template: all of it the diaphragm, or the triangles of `region` (one of
 // its region_names). `name` stands for the file (its extension is the form written back).
 RegisterTemplate template_from_surface(const io::Surface& surface, const std::string& name,

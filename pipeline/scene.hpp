@@ -24,6 +24,13 @@ struct LoadedScene {
 // many times more than the file asks (an error estimate's finer run).
 LoadedScene load_scene(const std::string& path, int extra_refine = 0);
 
+// The scene as YAML that load_scene() reads back to the same spec: every key written (materials
+// one per component, selections as the spec holds them, loads as boundaries), `geometry_pml` as
+// the file's geometry.pml, refined `refine` times; per-particle k and masses divided by
+// `per_particle_scale` (LoadedScene's), as a file states them. `comment` becomes # lines on top.
+std::string scene_yaml(const sim::SceneSpec& spec, const std::string& geometry_pml, int refine,
+                       double per_particle_scale = 1, const std::string& comment = "");
+
 // A PML model simulated as it is: each region's kind from its phymulType (solid → rigid), the
 // default k_elasticity, loads from `loads` (an LML file) when given.
 LoadedScene load_pml_scene(const std::string& pml_path, const std::string& loads);

@@ -1,5 +1,7 @@
 #include "pipeline/simulate.hpp"
 
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -7,8 +9,10 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <optional>
 #include <sstream>
+#include <stdexcept>
 
 #include "io/errors.hpp"
 #include "io/vtk.hpp"
@@ -30,12 +34,38 @@ const char* kind_name(sim::Kind k) {
   return k == sim::Kind::Rigid ? "rigid" : k == sim::Kind::Elastic ? "elastic" : "muscular";
 }
 
-// The whole model as a surface with per-vertex arrays, for a .vtp frame.
-io::Surface frame_surface(const sim::Model& m, const sim::State& s) {
+// The cells of every frame: the model's triangles (m.surface), each labelled with the component
+// it comes from (the first holding it, as compile() keeps it; regions are the components that own
+// a triangle, in the geometry's order), and its segments.
+io::Surface frame_cells(const sim::GeometrySpec& g, const sim::Model& m) {
+  std::map<std::array<int, 3>, int> component_of;   // sorted corners → first component
+  for (int c = 0; c < int(g.components.size()); ++c)
+    for (std::array<int, 3> t : g.components[c].triangles) {
+      std::sort(t.begin(), t.end());
+      component_of.emplace(t, c);
+    }
   io::Surface out;
-  out.vertices = s.x;
   out.triangles = m.surface;
   out.lines = m.lines;
+  std::vector<int> region_of(g.components.size(), -1);
+  for (std::array<int, 3> t : m.surface) {
+    std::sort(t.begin(), t.end());
+    const auto it = component_of.find(t);
+    if (it == component_of.end()) throw std::logic_error("simulate: a model triangle belongs to no component");
+    int& region = region_of[it->second];
+    if (region < 0) {
+      region = int(out.region_names.size());
+      out.region_names.push_back(g.components[it->second].name);
+    }
+    out.triangle_region.push_back(region);
+  }
+  return out;
+}
+
+// The whole model as a surface with per-vertex arrays, for a .vtp frame: `cells` at s.
+io::Surface frame_surface(const io::Surface& cells, const sim::Model& m, const sim::State& s) {
+  io::Surface out = cells;
+  out.vertices = s.x;
   io::DataArray disp{"Displacement", 3, {}}, kind{"Kind", 1, {}}, held{"Held", 1, {}};
   for (int p = 0; p < m.n; ++p) {
     const sim::Vec3 d = s.x[p] - m.rest[p];
@@ -193,9 +223,10 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
     csv << csv_header(m) << '\n';
   }
   std::vector<io::PvdEntry> frames;
+  const io::Surface cells = partial.empty() || !opt.frames ? io::Surface() : frame_cells(scene.spec.geometry, m);
   auto write_frame = [&](const std::string& name) {
     if (partial.empty() || !opt.frames) return;
-    io::write_vtp((partial / name).string(), frame_surface(m, state));
+    io::write_vtp((partial / name).string(), frame_surface(cells, m, state));
   };
 
   std::vector<double> max_rel_error(m.volumes.size(), 0.0);
@@ -371,6 +402,12 @@ void check_error_estimate(const LoadedScene& scene, ErrorEstimate what) {
   if (what != ErrorEstimate::TimeStepAndRefine) return;
   if (fs::path(scene.path).extension() != ".yaml" && fs::path(scene.path).extension() != ".yml")
     throw io::InputError(scene.path + ": --error-estimate-refine needs a scene file (a PML model has no refine key)");
+  // explicit fibre pairs (a registered scene's) are split in series when refined, not doubled
+  // across the muscle's width as generated fibres are: the muscle comes out weaker (a registered
+  // trunk refined once more lost 40 % of its ΔV)
+  if (scene.spec.fibres && !scene.spec.fibres->pairs.empty() && !scene.spec.fibres->generate)
+    throw io::InputError(scene.path + ": --error-estimate-refine: fibres.pairs are stated per particle, and refined they are "
+                         "not the same muscle; register the template at the finer resolution instead (phrenic run does)");
   for (const auto& m : scene.spec.materials)
     if (m.kind != sim::Kind::Rigid && !m.bending_rigidity)
       throw io::InputError(scene.path + ": --error-estimate-refine: materials." + m.component +
@@ -378,8 +415,9 @@ void check_error_estimate(const LoadedScene& scene, ErrorEstimate what) {
                            "only physical scenes (bending_rigidity) can be refined for an error estimate");
 }
 
-json estimate_error(const LoadedScene& scene, const sim::Model& model, const SimulateResult& run, ErrorEstimate what) {
-  check_error_estimate(scene, what);
+json estimate_error(const LoadedScene& scene, const sim::Model& model, const SimulateResult& run, ErrorEstimate what,
+                    const LoadedScene* finer) {
+  if (!finer) check_error_estimate(scene, what);   // a finer scene given is the caller's to vouch for
   // Runs a variant of the scene, in memory; the time includes compiling it. h: its substep.
   auto rerun = [](const LoadedScene& variant, double& wall, double& h) {
     const auto t0 = std::chrono::steady_clock::now();
@@ -430,15 +468,15 @@ json estimate_error(const LoadedScene& scene, const sim::Model& model, const Sim
   std::string method = "time step: the change at half the substep x h/(h - h') (first-order integrators)";
   if (what == ErrorEstimate::TimeStepAndRefine) {
     // 2. one refinement finer: other particles, so the distance to the finer diaphragm
-    const LoadedScene fine = load_scene(scene.path, 1);
+    const LoadedScene fine = finer ? *finer : load_scene(scene.path, 1);
     double wall_fine = 0, h_fine = 0;
     const SimulateResult f = rerun(fine, wall_fine, h_fine);
     if (!f.status.ok()) return failed("one refinement finer", f);
     double far = 0;
     if (!coarse.triangles.empty()) {
-      const registration::SurfaceDistance finer(diaphragm_surface(fine, f.end_inspiration_x));
+      const registration::SurfaceDistance finer_surface(diaphragm_surface(fine, f.end_inspiration_x));
       for (const auto& t : coarse.triangles)
-        for (int p : t) far = std::max(far, finer.closest(run.end_inspiration_x[p]).distance);
+        for (int p : t) far = std::max(far, finer_surface.closest(run.end_inspiration_x[p]).distance);
     }
     const double change = f.end_inspiration.measures.delta_V_ml - run.end_inspiration.measures.delta_V_ml;
     j["refine"] = {{"refine", fine.refine},

@@ -46,8 +46,9 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& model, const
 // step, half its safety factor; the error of a first-order integrator is twice the change) and, with
 // TimeStepAndRefine, one refinement finer (the change to it, as a second-order method's 4/3 of
 // it); the two add. JSON: delta_V_ml, diaphragm_max_mm, method, and each part's figures and time.
+// `finer`: the scene one refinement finer (default: its file loaded refined once more).
 nlohmann::json estimate_error(const LoadedScene& scene, const sim::Model& model, const SimulateResult& run,
-                              ErrorEstimate what);
+                              ErrorEstimate what, const LoadedScene* finer = nullptr);
 
 // Refuses (io::InputError) an estimate the scene cannot have: one refinement finer of a PML model
 // or of per-particle materials (refined, they are not the same model).

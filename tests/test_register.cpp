@@ -870,6 +870,7 @@ TEST(RegisterStage, TheTrunkOntoTheMriDiaphragmRebuiltFromSlices) {
   io::Surface mri = io::read_surface(test::camitk("diaphragm.pml")).surface;
   std::vector<std::array<int, 2>> parents;
   for (int l = 0; l < 3; ++l) sim::subdivide(mri.vertices, {&mri.triangles}, {}, parents);
+  mri.triangle_region.clear();   // the PML's labels are for the unsubdivided triangles
   io::Surface stairs = mri;
   for (auto& x : stairs.vertices) x.y() = 10 * (std::floor(x.y() / 10) + 0.5);
   const fs::path dir = fresh_dir("phrenic-register-mri-slices");

@@ -1,11 +1,14 @@
 // Every sample runs as a test, and the command line keeps its promises (exit codes, files).
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "io/vtk.hpp"
 #include "pipeline/scene.hpp"
 #include "pipeline/simulate.hpp"
 #include "sim/model.hpp"
@@ -86,6 +89,42 @@ TEST(Samples, RunsAreDeterministic) {
   const auto b = run_sample("trunk-healthy.yaml");
   EXPECT_EQ(a.final.measures.delta_V_ml, b.final.measures.delta_V_ml);   // bit for bit
   EXPECT_EQ(a.final.max_displacement, b.final.max_displacement);
+}
+
+// Frames label each triangle with its component (the cell array Region): the triangles of the
+// scene's diaphragm in end_inspiration.vtp are diaphragm_surface()'s, corner for corner.
+TEST(Samples, EndInspirationFrameRegionIsTheDiaphragmSurface) {
+  auto scene = pipeline::load_scene(std::string(PHRENIC_SAMPLES) + "/trunk-healthy.yaml");
+  scene.spec.integrator.duration = scene.spec.activation.end_inspiration();   // inspiration only,
+  scene.spec.output.frame_every = 0;                                          // one frame
+  const sim::Model model = sim::compile(scene.spec);
+  const fs::path out = fresh_dir("phrenic-frame-regions");
+  pipeline::SimulateOptions options;
+  options.out_dir = out.string();
+  const auto r = pipeline::simulate(scene, model, options);
+  ASSERT_TRUE(r.status.ok()) << r.status.message;
+
+  const io::Surface frame = io::read_vtp((out / "end_inspiration.vtp").string());
+  ASSERT_EQ(frame.triangle_region.size(), frame.triangles.size());
+  const auto& names = frame.region_names;
+  EXPECT_NE(std::find(names.begin(), names.end(), "abdomen"), names.end());
+  const auto named = std::find(names.begin(), names.end(), scene.spec.measures.diaphragm);
+  ASSERT_NE(named, names.end()) << "no region " << scene.spec.measures.diaphragm;
+  for (std::size_t region = 0; region < names.size(); ++region)   // every region owns a triangle
+    EXPECT_NE(std::count(frame.triangle_region.begin(), frame.triangle_region.end(), int(region)), 0)
+        << names[region];
+
+  std::vector<std::array<int, 3>> kept;
+  for (std::size_t t = 0; t < frame.triangles.size(); ++t)
+    if (frame.triangle_region[t] == int(named - names.begin())) kept.push_back(frame.triangles[t]);
+  const io::Surface diaphragm = pipeline::diaphragm_surface(scene, r.end_inspiration_x);
+  ASSERT_FALSE(diaphragm.triangles.empty());
+  ASSERT_EQ(kept.size(), diaphragm.triangles.size());
+  std::size_t differing = 0;
+  for (std::size_t t = 0; t < kept.size(); ++t)
+    for (int k = 0; k < 3; ++k)
+      differing += frame.vertices[kept[t][k]] != diaphragm.vertices[diaphragm.triangles[t][k]];
+  EXPECT_EQ(differing, 0u) << "corners of the diaphragm region that are not diaphragm_surface()'s";
 }
 
 TEST(Cli, SimulateWritesSummaryMonitorsAndFrames) {

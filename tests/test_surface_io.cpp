@@ -195,7 +195,7 @@ TEST_F(SurfaceIoRoundTrip, GeneratedMeshThroughEveryExactFormat) {
     EXPECT_EQ(s.triangles, r.surface.triangles);
     EXPECT_EQ(s.lines, r.surface.lines);
     if (ext == ".vtp" || ext == ".vtk") expect_same_data(s.point_data, r.surface.point_data);
-    if (ext == ".obj" || ext == ".pml") {
+    if (ext == ".obj" || ext == ".pml" || ext == ".vtp") {
       EXPECT_EQ(s.region_names, r.surface.region_names);
       EXPECT_EQ(s.triangle_region, r.surface.triangle_region);
     }

@@ -321,6 +321,147 @@ TEST_F(VtkTest, OtherDatasetIsAnInputError) {
   expect_input_error(path("grid.vtu"), "expected <VTKFile type=\"PolyData\">");
 }
 
+// ---------------------------------------------------------------------------------------------
+// Regions: the cell array Region and the field data string array RegionNames
+
+// sample_surface() with its two triangles in two regions of three names: one with XML's special
+// characters, one beyond ASCII (UTF-8 bytes, written as negative chars as VTK does), one empty.
+Surface labelled_surface() {
+  Surface s = sample_surface();
+  s.region_names = {"diaphragme & <dome>", "c\xC5\x93ur", ""};
+  s.triangle_region = {2, 1};
+  return s;
+}
+
+TEST_F(VtkTest, RegionsSurviveARoundTrip) {
+  const Surface s = labelled_surface();
+  write_vtp(path("regions.vtp"), s);
+  const Surface back = read_vtp(path("regions.vtp"));
+  expect_same(s, back);
+  EXPECT_EQ(back.triangle_region, s.triangle_region);
+  EXPECT_EQ(back.region_names, s.region_names);
+  const std::string text = read_file(path("regions.vtp"));
+  // one value per cell, the two line cells first (-1), then the triangles
+  const std::regex region(
+      "<CellData>\\s*<DataArray type=\"Int32\" Name=\"Region\" NumberOfComponents=\"1\" "
+      "format=\"ascii\">\\s*-1 -1 2 1\\s*</DataArray>");
+  EXPECT_TRUE(std::regex_search(text, region)) << text;
+  EXPECT_NE(text.find("<FieldData>"), std::string::npos) << text;
+  EXPECT_NE(text.find("type=\"String\" Name=\"RegionNames\" NumberOfTuples=\"3\""),
+            std::string::npos)
+      << text;
+  EXPECT_NE(text.find("99 -59 -109 117 114 0"), std::string::npos) << text;   // "cœur"
+  EXPECT_LT(text.find("<FieldData>"), text.find("<Piece"));   // the dataset's, not the piece's
+}
+
+TEST_F(VtkTest, ASurfaceWithoutRegionsWritesNoRegionArray) {
+  Surface s = sample_surface();
+  s.region_names = {"names alone are no labels"};
+  write_vtp(path("plain.vtp"), s);
+  const std::string text = read_file(path("plain.vtp"));
+  EXPECT_EQ(text.find("Region"), std::string::npos) << text;
+  EXPECT_EQ(text.find("<CellData"), std::string::npos) << text;
+  EXPECT_EQ(text.find("<FieldData"), std::string::npos) << text;
+  const Surface back = read_vtp(path("plain.vtp"));
+  EXPECT_TRUE(back.triangle_region.empty());
+  EXPECT_TRUE(back.region_names.empty());
+}
+
+TEST_F(VtkTest, RefusesRegionsItCannotWrite) {
+  Surface s = labelled_surface();
+  s.triangle_region.pop_back();
+  EXPECT_THROW(write_vtp(path("mesh.vtp"), s), std::invalid_argument);
+  s = labelled_surface();
+  s.triangle_region[1] = 3;   // 3 names
+  try {
+    write_vtp(path("mesh.vtp"), s);
+    FAIL() << "no exception";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("triangle 1 has region 3 but there are 3 region names"),
+              std::string::npos)
+        << e.what();
+  }
+  s = labelled_surface();
+  s.region_names[0] = std::string("a\0b", 3);
+  EXPECT_THROW(write_vtp(path("mesh.vtp"), s), std::invalid_argument);
+  EXPECT_TRUE(files().empty());
+}
+
+// A PolyData file with field data `fields`, 12 points, a line, two triangles and `cell_data`.
+std::string labelled_polydata(const std::string& fields, const std::string& cell_data) {
+  return "<?xml version=\"1.0\"?>\n"
+         "<VTKFile type=\"PolyData\" version=\"1.0\" byte_order=\"LittleEndian\">\n"
+         "<PolyData>" + fields +
+         "<Piece NumberOfPoints=\"12\" NumberOfLines=\"1\" NumberOfPolys=\"2\">\n" +
+         "<CellData>" + cell_data + "</CellData>" + points(12) + cells("Lines", "7 8", "2") +
+         cells("Polys", "0 1 2 3 4 5", "3 6") + "</Piece></PolyData></VTKFile>\n";
+}
+
+const std::string kTwoNames =
+    "<FieldData><DataArray type=\"String\" Name=\"RegionNames\" NumberOfTuples=\"2\" "
+    "format=\"ascii\">97 0 98 99 0</DataArray></FieldData>";
+
+std::string region_array(const std::string& values) {
+  return "<DataArray type=\"Int32\" Name=\"Region\" format=\"ascii\">" + values + "</DataArray>";
+}
+
+TEST_F(VtkTest, ReadsRegionsWrittenByHand) {
+  write_file(path("ok.vtp"), labelled_polydata(kTwoNames, region_array("-1 1 0")));
+  const Surface s = read_vtp(path("ok.vtp"));
+  EXPECT_EQ(s.region_names, (std::vector<std::string>{"a", "bc"}));
+  EXPECT_EQ(s.triangle_region, (std::vector<int>{1, 0}));
+}
+
+// As VTK 9 (ParaView) writes them back: RegionNames an <Array>, on one row; every count given.
+TEST_F(VtkTest, ReadsRegionsAsVtkWritesThem) {
+  write_file(path("vtk.vtp"),
+             "<?xml version=\"1.0\"?>\n<VTKFile type=\"PolyData\" version=\"1.0\">\n<PolyData>"
+             "<FieldData><Array type=\"String\" Name=\"RegionNames\" NumberOfTuples=\"2\" "
+             "format=\"ascii\">\n 97 0 98 99 0\n</Array></FieldData>"
+             "<Piece NumberOfPoints=\"12\" NumberOfVerts=\"0\" NumberOfLines=\"1\" "
+             "NumberOfStrips=\"0\" NumberOfPolys=\"2\"><CellData>"
+             "<DataArray type=\"Int32\" Name=\"Region\" format=\"ascii\" RangeMin=\"-1\" "
+             "RangeMax=\"1\">-1 1 0</DataArray></CellData>" +
+                 points(12) + cells("Lines", "7 8", "2") + cells("Polys", "0 1 2 3 4 5", "3 6") +
+                 "</Piece></PolyData></VTKFile>\n");
+  const Surface s = read_vtp(path("vtk.vtp"));
+  EXPECT_EQ(s.region_names, (std::vector<std::string>{"a", "bc"}));
+  EXPECT_EQ(s.triangle_region, (std::vector<int>{1, 0}));
+}
+
+TEST_F(VtkTest, RegionArrayOfTheWrongLengthIsAnInputError) {
+  // one value per polygon only: the line cell's is missing
+  write_file(path("short.vtp"), labelled_polydata(kTwoNames, region_array("1 0")));
+  expect_input_error(path("short.vtp"),
+                     "<CellData><DataArray Name='Region'> has 2 values, expected 3 (one per cell");
+}
+
+TEST_F(VtkTest, RegionPastRegionNamesIsAnInputError) {
+  write_file(path("past.vtp"), labelled_polydata(kTwoNames, region_array("-1 0 2")));
+  expect_input_error(path("past.vtp"),
+                     "<CellData><DataArray Name='Region'> value 2 of polygon 1 is not an index "
+                     "into RegionNames (0..1)");
+  write_file(path("negative.vtp"), labelled_polydata(kTwoNames, region_array("0 -1 0")));
+  expect_input_error(path("negative.vtp"), "value -1 of polygon 0 is not an index");
+  write_file(path("nameless.vtp"), labelled_polydata("", region_array("-1 0 0")));
+  expect_input_error(path("nameless.vtp"),
+                     "value 0 of polygon 0 is not an index into RegionNames (the file has no "
+                     "<FieldData><DataArray Name='RegionNames'>)");
+}
+
+TEST_F(VtkTest, BadRegionNamesAreAnInputError) {
+  const auto names = [](const std::string& tuples, const std::string& values) {
+    return "<FieldData><DataArray type=\"String\" Name=\"RegionNames\" NumberOfTuples=\"" +
+           tuples + "\" format=\"ascii\">" + values + "</DataArray></FieldData>";
+  };
+  write_file(path("open.vtp"), labelled_polydata(names("2", "97 0 98"), region_array("-1 0 0")));
+  expect_input_error(path("open.vtp"), "the last name is not ended by a 0");
+  write_file(path("count.vtp"), labelled_polydata(names("3", "97 0 98 0"), region_array("-1 0 0")));
+  expect_input_error(path("count.vtp"), "holds 2 names but NumberOfTuples='3'");
+  write_file(path("byte.vtp"), labelled_polydata(names("1", "300 0"), region_array("-1 0 0")));
+  expect_input_error(path("byte.vtp"), "(300) is not a byte");
+}
+
 TEST_F(VtkTest, PvdListsTheFramesInOrder) {
   const std::vector<PvdEntry> entries = {
       {0.0, "frame_0000.vtp"}, {0.1, "frame_0001.vtp"}, {1e-300, "frame_0002.vtp"},
