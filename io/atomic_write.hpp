@@ -1,7 +1,5 @@
-// Writing a file so that no reader ever sees it half written: io's one copy, used by every
-// surface writer (io/format_*.cpp) and by io/vtk.cpp. pipeline::write_file_atomically
-// (pipeline/files.hpp) does the same for the pipeline's files; io does not depend on pipeline,
-// hence this one.
+// Writing a file so that no reader ever sees it half written: the project's one copy, used by
+// every surface writer (io/format_*.cpp), io/vtk.cpp and pipeline::write_file_atomically.
 #pragma once
 #include <string>
 

@@ -1,5 +1,7 @@
 #include "pipeline/files.hpp"
 
+#include "io/atomic_write.hpp"
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -42,22 +44,7 @@ std::string sha256_text(const std::string& text) {
   return hex_digest("text", [&](EVP_MD_CTX* ctx) { return EVP_DigestUpdate(ctx, text.data(), text.size()) == 1; });
 }
 
-void write_file_atomically(const std::string& path, const std::string& text) {
-  const std::string temporary = path + ".tmp-" + std::to_string(::getpid());
-  {
-    std::ofstream out(temporary, std::ios::binary);
-    out << text;
-    out.close();
-    if (!out) {
-      std::remove(temporary.c_str());
-      throw std::runtime_error("cannot write " + path);
-    }
-  }
-  if (std::rename(temporary.c_str(), path.c_str()) != 0) {
-    std::remove(temporary.c_str());
-    throw std::runtime_error("cannot write " + path);
-  }
-}
+void write_file_atomically(const std::string& path, const std::string& text) { io::write_atomically(path, text); }
 
 StagingFolder::StagingFolder(const std::filesystem::path& out_dir) : out_(out_dir) {
   std::filesystem::create_directories(out_);

@@ -13,7 +13,7 @@ std::string sha256_file(const std::string& path);
 std::string sha256_text(const std::string& text);
 
 // Writes text to path.tmp-PID, then renames it onto path; throws std::runtime_error naming the
-// path when it cannot, leaving no temporary behind.
+// path when it cannot, leaving no temporary behind (io::write_atomically, the one copy).
 void write_file_atomically(const std::string& path, const std::string& text);
 
 // A folder (a stage's hidden output folder) removed with everything in it when the guard goes

@@ -756,127 +756,83 @@ std::string rotated_lml(const std::string& path, const Eigen::Matrix3d& rot) {
   return io::to_lml_string(loads);
 }
 
-std::string number_text(double x) {
-  char buffer[32];
-  std::snprintf(buffer, sizeof buffer, "%.12g", x == 0 ? 0.0 : x);
-  return buffer;
-}
-
-YAML::Node vector_node(const Vector3d& v) {
-  YAML::Node n(YAML::NodeType::Sequence);
-  for (int a = 0; a < 3; ++a) n.push_back(number_text(std::abs(v[a]) < 1e-15 ? 0.0 : v[a]));
-  n.SetStyle(YAML::EmitterStyle::Flow);
-  return n;
-}
-
 // A selection with a box, which holds in the template's frame only, as the explicit ids it picks
 // there; on a refined template also a selection by ids, which named the file's particles only.
-void resolve_box(YAML::Node node, const sim::GeometrySpec& g, const sim::Selection& s) {
-  const bool refined = !g.parents.empty();
-  if (!node || !node.IsMap() || (!node["min"] && !node["max"] && !(refined && node["ids"]))) return;
-  YAML::Node ids(YAML::NodeType::Sequence);
+void resolve_box(sim::Selection& s, const sim::GeometrySpec& g) {
+  const bool box = s.min != sim::Vec3::Constant(-sim::kInf) || s.max != sim::Vec3::Constant(sim::kInf);
+  if (!box && !(!g.parents.empty() && !s.ids.empty())) return;
   std::vector<int> picked;
   for (int p : sim::select_particles(g, s)) picked.push_back(g.ids[p]);
   std::sort(picked.begin(), picked.end());
-  for (int id : picked) ids.push_back(id);
-  ids.SetStyle(YAML::EmitterStyle::Flow);
-  for (const char* key : {"components", "ids", "boundary_only", "min", "max"}) node.remove(key);
-  node["ids"] = ids;
+  s = sim::Selection();
+  s.ids = picked;
 }
 
-// The scene rewritten for the registered geometry: its PML (and loads) replaced, selections by
-// box resolved to ids, direction vectors rotated. Everything else is kept as the template says.
+// The scene for the registered geometry (registered.pml holds a refined template's particles):
+// selections by box resolved to ids, fibres found in the template's shape carried as the pairs the
+// template compiles to (a generator only without a compiled template, its axis rotated), direction
+// vectors rotated, the loads left to registered.lml. Everything else is the template's spec.
+sim::SceneSpec registered_spec(const RegisterTemplate& t, const Eigen::Matrix3d& rot, const sim::Model* template_model) {
+  const sim::SceneSpec& spec = t.scene->spec;
+  const sim::GeometrySpec& g = spec.geometry;
+  const bool refined = t.scene->refine > 0;
+  sim::SceneSpec out = spec;
+  out.name = spec.name + "-registered";
+  for (auto& region : out.stiffness) resolve_box(region.where, g);
+  if (out.fibres) {
+    sim::FibreSpec& f = *out.fibres;
+    const bool carry = template_model && (f.generate || (refined && !f.pairs.empty()));
+    if (carry) {
+      // the template's muscle: its compiled pairs (a refined template's pairs are chains of
+      // pieces), starting where the generator's or the pairs' chains did
+      f.pairs.clear();
+      for (const auto& e : template_model->fibres.ends) f.pairs.push_back({template_model->ids[e[0]], template_model->ids[e[1]]});
+      if (f.generate) {
+        sim::Selection insertion;
+        for (int p : sim::select_particles(g, f.generate->insertion)) insertion.ids.push_back(g.ids[p]);
+        f.insertion = insertion;
+      } else if (f.insertion) {
+        resolve_box(*f.insertion, g);
+      }
+      f.generate.reset();
+    } else if (f.generate) {
+      f.generate->axis = rot * f.generate->axis;
+      resolve_box(f.generate->insertion, g);
+      if (f.generate->exclude) resolve_box(*f.generate->exclude, g);
+    }
+    for (auto& scale : f.activation_scale) resolve_box(scale.where, g);
+  }
+  for (auto& b : out.boundaries) {
+    resolve_box(b.where, g);
+    const bool all = b.imposed[0] && b.imposed[1] && b.imposed[2];
+    if (b.type == sim::BoundarySpec::Type::Displacement && !all) {
+      std::array<int, 3> map;
+      std::array<double, 3> sign;
+      if (!axis_permutation(rot, map, sign))
+        throw io::InputError(t.path + ": boundaries." + b.name + ".axes: a condition on some axes only cannot be rotated into "
+                             "the target's frame (the rotation does not map coordinate axes onto coordinate axes)");
+      std::array<bool, 3> imposed = {false, false, false};
+      for (int a = 0; a < 3; ++a)
+        if (b.imposed[a]) imposed[map[a]] = true;
+      b.imposed = imposed;
+    }
+    b.direction = rot * b.direction;
+  }
+  out.gravity = rot * spec.gravity;
+  out.measures.superior = rot * spec.measures.superior;
+  out.measures.left = rot * spec.measures.left;
+  return out;
+}
+
 std::string registered_scene(const RegisterTemplate& t, const Eigen::Matrix3d& rot, const std::string& target,
                              bool with_lml, const sim::Model* template_model) {
-  const LoadedScene& scene = *t.scene;
-  const sim::SceneSpec& spec = scene.spec;
-  const sim::GeometrySpec& g = spec.geometry;
-  YAML::Node root = YAML::Clone(YAML::LoadFile(t.path));
-  root["name"] = spec.name + "-registered";
-  root["geometry"]["pml"] = "registered.pml";
-  const bool refined = scene.refine > 0;
-  if (refined) root["geometry"].remove("refine");   // registered.pml holds the refined particles
-  if (with_lml) root["loads"] = "registered.lml";
-
-  if (YAML::Node stiffness = root["stiffness"])
-    for (const auto& region : spec.stiffness) resolve_box(stiffness[region.name]["where"], g, region.where);
-  if (YAML::Node fibres = root["fibres"]) {
-    if (refined && spec.fibres && fibres["pairs"] && template_model) {
-      // a refined template's pairs are chains of pieces: carried over as the pieces
-      fibres.remove("pairs");
-      if (fibres["insertion"]) resolve_box(fibres["insertion"], g, *spec.fibres->insertion);
-    }
-    if (YAML::Node gen = fibres["generate"]; (gen && spec.fibres && spec.fibres->generate) || (refined && template_model && spec.fibres)) {
-      if (template_model) {
-        // Fibres found by their direction in the template's shape are the template's muscle: they
-        // are carried over as the explicit pairs the template compiles to, not searched for again.
-        YAML::Node pairs(YAML::NodeType::Sequence);
-        for (const auto& e : template_model->fibres.ends) {
-          YAML::Node pair(YAML::NodeType::Sequence);
-          pair.push_back(template_model->ids[e[0]]);
-          pair.push_back(template_model->ids[e[1]]);
-          pair.SetStyle(YAML::EmitterStyle::Flow);
-          pairs.push_back(pair);
-        }
-        pairs.SetStyle(YAML::EmitterStyle::Flow);
-        if (gen) {
-          // the chains start where the generator's did
-          YAML::Node insertion(YAML::NodeType::Map);
-          std::vector<int> picked;
-          for (int p : sim::select_particles(g, spec.fibres->generate->insertion)) picked.push_back(g.ids[p]);
-          YAML::Node ids(YAML::NodeType::Sequence);
-          for (int id : picked) ids.push_back(id);
-          ids.SetStyle(YAML::EmitterStyle::Flow);
-          insertion["ids"] = ids;
-          insertion.SetStyle(YAML::EmitterStyle::Flow);
-          fibres["insertion"] = insertion;
-        }
-        fibres.remove("generate");
-        fibres["pairs"] = pairs;
-      } else {
-        const auto& sg = *spec.fibres->generate;
-        gen["axis"] = vector_node(rot * sg.axis);
-        resolve_box(gen["insertion"], g, sg.insertion);
-        if (sg.exclude) resolve_box(gen["exclude"], g, *sg.exclude);
-      }
-    }
-    if (YAML::Node scales = fibres["activation_scale"]; scales && spec.fibres)
-      for (size_t i = 0; i < scales.size() && i < spec.fibres->activation_scale.size(); ++i)
-        resolve_box(scales[i]["where"], g, spec.fibres->activation_scale[i].where);
-  }
-  if (YAML::Node boundaries = root["boundaries"]) {
-    for (const auto& b : spec.boundaries) {
-      if (!static_cast<const YAML::Node&>(boundaries)[b.name]) continue;   // added from the loads
-      YAML::Node node = boundaries[b.name];
-      resolve_box(node["where"], g, b.where);
-      const std::string where = t.path + ": boundaries." + b.name;
-      const bool all = b.imposed[0] && b.imposed[1] && b.imposed[2];
-      if (b.type == sim::BoundarySpec::Type::Displacement && !all) {
-        std::array<int, 3> map;
-        std::array<double, 3> sign;
-        if (!axis_permutation(rot, map, sign))
-          throw io::InputError(where + ".axes: a condition on some axes only cannot be rotated into the target's frame "
-                               "(the rotation does not map coordinate axes onto coordinate axes)");
-        YAML::Node axes(YAML::NodeType::Sequence);
-        for (int a = 0; a < 3; ++a)
-          if (b.imposed[a]) axes.push_back(std::string(1, char('x' + map[a])));
-        axes.SetStyle(YAML::EmitterStyle::Flow);
-        node["axes"] = axes;
-      }
-      if (node["direction"]) node["direction"] = vector_node(rot * b.direction);
-    }
-  }
-  if (root["gravity"]) root["gravity"] = vector_node(rot * spec.gravity);
-  if (!root["measures"]) root["measures"] = YAML::Node(YAML::NodeType::Map);
-  root["measures"]["superior"] = vector_node(rot * spec.measures.superior);
-  root["measures"]["left"] = vector_node(rot * spec.measures.left);
-
-  YAML::Emitter out;
-  out << root;
-  return "# " + spec.name + " registered onto " + target + " by phrenic register (see registration.json).\n"
-         "# Selections given by boxes are resolved to ids, generated fibres to pairs (both hold in the\n"
-         "# template's frame and shape only); direction vectors are rotated.\n" +
-         std::string(out.c_str()) + "\n";
+  // the spec's values as they are (a refined per-particle one's scaled k included): registered.pml
+  // holds the refined particles, so the registered scene is not refined again
+  return scene_yaml(registered_spec(t, rot, template_model), "registered.pml", 0, 1,
+                    t.scene->spec.name + " registered onto " + target + " by phrenic register (see registration.json).\n"
+                    "Selections given by boxes are resolved to ids, generated fibres to pairs (both hold in the\n"
+                    "template's frame and shape only); direction vectors are rotated.",
+                    with_lml ? "registered.lml" : "");
 }
 
 // The registered surface: all of the template's triangles and segments in its vertex order, with

@@ -25,11 +25,12 @@ struct LoadedScene {
 LoadedScene load_scene(const std::string& path, int extra_refine = 0);
 
 // The scene as YAML that load_scene() reads back to the same spec: every key written (materials
-// one per component, selections as the spec holds them, loads as boundaries), `geometry_pml` as
-// the file's geometry.pml, refined `refine` times; per-particle k and masses divided by
-// `per_particle_scale` (LoadedScene's), as a file states them. `comment` becomes # lines on top.
+// one per component, selections as the spec holds them), `geometry_pml` as the file's
+// geometry.pml, refined `refine` times; per-particle k and masses divided by `per_particle_scale`
+// (LoadedScene's), as a file states them. `comment` becomes # lines on top. The boundaries an LML
+// gave (named lml:N) are written as boundaries, or, with `loads`, left to that file (loads: LOADS).
 std::string scene_yaml(const sim::SceneSpec& spec, const std::string& geometry_pml, int refine,
-                       double per_particle_scale = 1, const std::string& comment = "");
+                       double per_particle_scale = 1, const std::string& comment = "", const std::string& loads = "");
 
 // A PML model simulated as it is: each region's kind from its phymulType (solid → rigid), the
 // default k_elasticity, loads from `loads` (an LML file) when given.

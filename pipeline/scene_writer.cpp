@@ -142,6 +142,9 @@ YAML::Node boundary_node(const sim::BoundarySpec& b) {
   return n;
 }
 
+// A boundary the scene's LML loads gave (boundaries_from_lml names them lml:N).
+bool is_from_loads(const sim::BoundarySpec& b) { return b.name.rfind("lml:", 0) == 0; }
+
 const char* integrator_name(sim::IntegratorType t) {
   return t == sim::IntegratorType::SemiImplicitEuler ? "semi_implicit_euler" : t == sim::IntegratorType::ImplicitEuler ? "implicit_euler" : "auto";
 }
@@ -149,13 +152,14 @@ const char* integrator_name(sim::IntegratorType t) {
 }  // namespace
 
 std::string scene_yaml(const sim::SceneSpec& s, const std::string& geometry_pml, int refine, double per_particle_scale,
-                       const std::string& comment) {
+                       const std::string& comment, const std::string& loads) {
   YAML::Node root(YAML::NodeType::Map);
   root["name"] = s.name;
   YAML::Node geometry(YAML::NodeType::Map);
   geometry["pml"] = geometry_pml;
   if (refine) geometry["refine"] = refine;
   root["geometry"] = flow(geometry);
+  if (!loads.empty()) root["loads"] = loads;
   root["elasticity"] = flow(YAML::Node(YAML::NodeType::Map));
   root["elasticity"]["reactions"] = s.reactions == sim::Reactions::Gradient ? "gradient" : "equal";
   for (const auto& m : s.materials) root["materials"][m.component] = material_node(m, per_particle_scale);
@@ -165,7 +169,8 @@ std::string scene_yaml(const sim::SceneSpec& s, const std::string& geometry_pml,
   }
   if (s.fibres) root["fibres"] = fibres_node(*s.fibres);
   for (const auto& v : s.volumes) root["volumes"][v.name] = volume_node(v);
-  for (const auto& b : s.boundaries) root["boundaries"][b.name] = boundary_node(b);
+  for (const auto& b : s.boundaries)
+    if (loads.empty() || !is_from_loads(b)) root["boundaries"][b.name] = boundary_node(b);
   if (s.gravity != sim::Vec3::Zero()) root["gravity"] = vector_node(s.gravity);
   YAML::Node activation(YAML::NodeType::Map);
   if (s.activation.table) {
