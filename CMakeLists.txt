@@ -22,9 +22,11 @@ find_package(CGAL REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(OpenSSL REQUIRED)
 
-# One library per top-level folder: io (files), registration (distance queries, alignment and
-# elastic matching), sim (the discrete model, knows no files), pipeline (stages, scene files,
-# command line), report (the HTML page and its pictures).
+# One library per top-level folder: mesh (triangle-list topology, shared by the next three), io
+# (files), registration (distance queries, alignment and elastic matching), sim (the discrete
+# model, knows no files), pipeline (stages, scene files, command line), report (the HTML page and
+# its pictures).
+add_subdirectory(mesh)
 add_subdirectory(io)
 add_subdirectory(registration)
 add_subdirectory(report)

@@ -1,8 +1,9 @@
-// Internal to the phrenic_mesh library (io/validate_cgal.cpp, io/repair_cgal.cpp); not installed,
-// not included by any public header. The combinatorial facts of a triangle soup, computed exactly
-// in plain code on the stored indices (a soup may be non-manifold, inconsistently oriented and
-// hold duplicates, which a CGAL::Surface_mesh cannot always represent), plus the small helpers
-// both translation units share. CGAL itself is included by the .cpp files only.
+// Internal to phrenic_io (io/validate_cgal.cpp, io/repair_cgal.cpp); not installed, not included
+// by any public header. The combinatorial facts of a triangle soup come from the mesh core
+// (mesh/topology.hpp), computed exactly on the stored indices (a soup may be non-manifold,
+// inconsistently oriented and hold duplicates, which a CGAL::Surface_mesh cannot always
+// represent); here are io's conventions on top of it and the small helpers both translation units
+// share. CGAL itself is included by the .cpp files only.
 //
 // Conventions used throughout:
 //  - a face is *usable* when its three indices are in range and distinct; faces with a repeated
@@ -19,17 +20,13 @@
 #include <Eigen/Geometry>
 
 #include "io/surface.hpp"
+#include "mesh/topology.hpp"
 
 namespace phrenic::io::mesh_detail {
 
 using Tri = std::array<int, 3>;
-
-struct UnionFind {
-  std::vector<int> parent;
-  explicit UnionFind(int n);
-  int find(int i);
-  void unite(int a, int b);  // the smaller root becomes the root (deterministic, lowest index)
-};
+using mesh::EdgeTable;
+using mesh::UnionFind;
 
 inline bool in_range(const Tri& t, int nv) {
   return t[0] >= 0 && t[1] >= 0 && t[2] >= 0 && t[0] < nv && t[1] < nv && t[2] < nv;
@@ -38,30 +35,8 @@ inline bool usable(const Tri& t, int nv) {
   return in_range(t, nv) && t[0] != t[1] && t[1] != t[2] && t[0] != t[2];
 }
 
-// Undirected edges of the usable faces, each with the faces that use it.
-struct EdgeTable {
-  struct Use {
-    int face;
-    int corner;    // position (0..2) in the face of the edge's start: the face runs t[c] → t[c+1]
-    bool forward;  // the face runs a → b
-  };
-  struct Edge {
-    int a, b;           // a < b
-    int first, count;   // uses[first .. first + count)
-  };
-  std::vector<Edge> edges;  // sorted by (a, b)
-  std::vector<Use> uses;
-};
+// The mesh core's edge table of the usable faces (io's convention, hence not mesh::edge_table alone).
 EdgeTable build_edges(const std::vector<Tri>& tris, int nv);
-
-// Component (joined through shared edges) of every face, -1 for unusable faces. Components are
-// numbered by decreasing face count (ties: the one holding the lowest face first); `sizes` gets
-// the face count of each.
-std::vector<int> face_components(const std::vector<Tri>& tris, int nv, const EdgeTable& et,
-                                 std::vector<int>* sizes);
-
-// Orientation patches: faces joined through manifold edges (exactly two uses), -1 for unusable.
-std::vector<int> manifold_patches(const std::vector<Tri>& tris, int nv, const EdgeTable& et);
 
 // For every vertex, the lowest index of a vertex at the identical position (itself when unique;
 // non-finite vertices are always themselves).
@@ -69,10 +44,9 @@ std::vector<int> identical_position_ids(const std::vector<Eigen::Vector3d>& x);
 
 bool finite(const Eigen::Vector3d& p);
 
-// Signed volume enclosed by the faces (by their orientation), summed about the centroid of their
-// vertices (each vertex once) rather than the origin, so that far-away coordinates cost no digits.
-double signed_volume(const std::vector<Eigen::Vector3d>& x, const std::vector<Tri>& tris,
-                     const std::vector<int>& faces);
+// mesh::signed_volume of the faces listed (about the centroid of their vertices, each once).
+double faces_volume(const std::vector<Eigen::Vector3d>& x, const std::vector<Tri>& tris,
+                    const std::vector<int>& faces);
 
 // Keeps the vertices with keep[v] (their order kept) and remaps triangles, lines and point data;
 // every triangle and line must use kept vertices only. Returns the number removed.

@@ -163,8 +163,8 @@ Orientation orient_faces(const Surface& s) {
     if (out.flip[f]) apply(f);
   const EdgeTable et = build_edges(tris, nv);
   std::vector<int> sizes;
-  const std::vector<int> comp = face_components(tris, nv, et, &sizes);
-  const std::vector<int> patch = manifold_patches(tris, nv, et);
+  const std::vector<int> comp = mesh::triangle_components(et, nf, &sizes);
+  const std::vector<int> patch = mesh::manifold_patches(et, nf);
   const int nc = int(sizes.size());
   std::vector<char> comp_open(nc, 0);
   for (const auto& e : et.edges)
@@ -232,7 +232,7 @@ Orientation orient_faces(const Surface& s) {
     for (int f : m) finite_all = finite_all && finite_face(s, tris[f]);
     if (!finite_all) continue;
     if (patches.size() == 1) {
-      if (signed_volume(s.vertices, tris, m) < 0)
+      if (faces_volume(s.vertices, tris, m) < 0)
         for (int f : m) out.flip[f] = !out.flip[f];
       continue;
     }
@@ -255,10 +255,7 @@ Orientation orient_faces(const Surface& s) {
   std::vector<Tri> fin = s.triangles;
   for (int f = 0; f < nf; ++f)
     if (out.flip[f]) std::swap(fin[f][1], fin[f][2]);
-  const EdgeTable et2 = build_edges(fin, nv);
-  for (const auto& e : et2.edges)
-    if (e.count == 2 && et2.uses[e.first].forward == et2.uses[e.first + 1].forward)
-      ++out.disagreeing_edges_left;
+  out.disagreeing_edges_left = int(mesh::disagreeing_edges(build_edges(fin, nv)).size());
   return out;
 }
 
@@ -322,6 +319,8 @@ struct Dropped {
   int vertices_removed = 0;
 };
 
+// Not mesh::drop_degenerate_and_duplicate: repair also drops non-finite and zero-area faces and
+// cancels opposite pairs, and reports every face it drops.
 Dropped drop_degenerate(Surface& s) {
   const int nv = int(s.vertices.size()), nf = int(s.triangles.size());
   Dropped d;
@@ -393,7 +392,7 @@ int keep_largest_components(Surface& s, int n, int* components, int* kept_faces)
   const int nv = int(s.vertices.size());
   const EdgeTable et = build_edges(s.triangles, nv);
   std::vector<int> sizes;
-  const std::vector<int> comp = face_components(s.triangles, nv, et, &sizes);
+  const std::vector<int> comp = mesh::triangle_components(et, int(s.triangles.size()), &sizes);
   *components = int(sizes.size());
   std::vector<char> keep(s.triangles.size(), 0);
   *kept_faces = 0;
@@ -434,17 +433,13 @@ std::string fill_holes(Surface& s, int max_edges) {
   // non-manifold vertices on the way to a Surface_mesh opens loops that are not.
   const EdgeTable et = build_edges(s.triangles, nv);
   auto is_boundary = [&](int a, int b) {
-    if (a > b) std::swap(a, b);
-    auto it = std::lower_bound(et.edges.begin(), et.edges.end(), std::make_pair(a, b),
-                               [](const EdgeTable::Edge& e, const std::pair<int, int>& k) {
-                                 return std::make_pair(e.a, e.b) < k;
-                               });
-    return it != et.edges.end() && it->a == a && it->b == b && it->count == 1;
+    const int e = mesh::find_edge(et, a, b);
+    return e >= 0 && et.edges[e].count == 1;
   };
   // Vertices per component: a loop through every vertex of its component is the rim of a sheet
   // with no interior vertex (a lone triangle, a quad); "filling" it would only double the sheet.
   std::vector<int> comp_sizes;
-  const std::vector<int> comp = face_components(s.triangles, nv, et, &comp_sizes);
+  const std::vector<int> comp = mesh::triangle_components(et, int(s.triangles.size()), &comp_sizes);
   std::vector<int> comp_vertices(comp_sizes.size(), 0);
   {
     std::vector<std::pair<int, int>> cv;

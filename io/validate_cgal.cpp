@@ -41,98 +41,14 @@ namespace mesh_detail {
 
 using K = CGAL::Exact_predicates_inexact_constructions_kernel;
 
-UnionFind::UnionFind(int n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
-
-int UnionFind::find(int i) {
-  while (parent[i] != i) {
-    parent[i] = parent[parent[i]];
-    i = parent[i];
-  }
-  return i;
-}
-
-void UnionFind::unite(int a, int b) {
-  a = find(a);
-  b = find(b);
-  if (a == b) return;
-  if (a < b)
-    parent[b] = a;
-  else
-    parent[a] = b;
-}
-
 bool finite(const Eigen::Vector3d& p) {
   return std::isfinite(p.x()) && std::isfinite(p.y()) && std::isfinite(p.z());
 }
 
 EdgeTable build_edges(const std::vector<Tri>& tris, int nv) {
-  struct Item {
-    int a, b, face, corner;
-    bool forward;
-  };
-  std::vector<Item> items;
-  items.reserve(tris.size() * 3);
-  for (int f = 0; f < int(tris.size()); ++f) {
-    const Tri& t = tris[f];
-    if (!usable(t, nv)) continue;
-    for (int c = 0; c < 3; ++c) {
-      int u = t[c], v = t[(c + 1) % 3];
-      items.push_back({std::min(u, v), std::max(u, v), f, c, u < v});
-    }
-  }
-  std::sort(items.begin(), items.end(), [](const Item& p, const Item& q) {
-    if (p.a != q.a) return p.a < q.a;
-    if (p.b != q.b) return p.b < q.b;
-    if (p.face != q.face) return p.face < q.face;
-    return p.corner < q.corner;
-  });
-  EdgeTable et;
-  et.uses.reserve(items.size());
-  for (std::size_t i = 0; i < items.size(); ++i) {
-    if (i == 0 || items[i].a != items[i - 1].a || items[i].b != items[i - 1].b)
-      et.edges.push_back({items[i].a, items[i].b, int(i), 0});
-    et.edges.back().count++;
-    et.uses.push_back({items[i].face, items[i].corner, items[i].forward});
-  }
-  return et;
-}
-
-std::vector<int> face_components(const std::vector<Tri>& tris, int nv, const EdgeTable& et,
-                                 std::vector<int>* sizes) {
-  const int nf = int(tris.size());
-  UnionFind uf(nf);
-  for (const auto& e : et.edges)
-    for (int k = 1; k < e.count; ++k) uf.unite(et.uses[e.first].face, et.uses[e.first + k].face);
-  // Roots are the lowest face of each component; order components by size, then lowest face.
-  std::vector<int> count(nf, 0);
-  for (int f = 0; f < nf; ++f)
-    if (usable(tris[f], nv)) count[uf.find(f)]++;
-  std::vector<int> roots;
-  for (int f = 0; f < nf; ++f)
-    if (count[f] > 0) roots.push_back(f);
-  std::stable_sort(roots.begin(), roots.end(),
-                   [&](int p, int q) { return count[p] > count[q]; });
-  std::vector<int> id_of_root(nf, -1);
-  if (sizes) sizes->clear();
-  for (int i = 0; i < int(roots.size()); ++i) {
-    id_of_root[roots[i]] = i;
-    if (sizes) sizes->push_back(count[roots[i]]);
-  }
-  std::vector<int> comp(nf, -1);
-  for (int f = 0; f < nf; ++f)
-    if (usable(tris[f], nv)) comp[f] = id_of_root[uf.find(f)];
-  return comp;
-}
-
-std::vector<int> manifold_patches(const std::vector<Tri>& tris, int nv, const EdgeTable& et) {
-  const int nf = int(tris.size());
-  UnionFind uf(nf);
-  for (const auto& e : et.edges)
-    if (e.count == 2) uf.unite(et.uses[e.first].face, et.uses[e.first + 1].face);
-  std::vector<int> patch(nf, -1);
-  for (int f = 0; f < nf; ++f)
-    if (usable(tris[f], nv)) patch[f] = uf.find(f);
-  return patch;
+  std::vector<char> include(tris.size());
+  for (std::size_t f = 0; f < tris.size(); ++f) include[f] = usable(tris[f], nv);
+  return mesh::edge_table(tris, include);
 }
 
 std::vector<int> identical_position_ids(const std::vector<Eigen::Vector3d>& x) {
@@ -156,26 +72,12 @@ std::vector<int> identical_position_ids(const std::vector<Eigen::Vector3d>& x) {
   return id;
 }
 
-double signed_volume(const std::vector<Eigen::Vector3d>& x, const std::vector<Tri>& tris,
-                     const std::vector<int>& faces) {
-  std::vector<char> seen(x.size(), 0);
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();
-  long n = 0;
-  for (int f : faces)
-    for (int v : tris[f])
-      if (!seen[v]) {
-        seen[v] = 1;
-        c += x[v];
-        ++n;
-      }
-  if (n == 0) return 0;
-  c /= double(n);
-  double six_v = 0;
-  for (int f : faces) {
-    const Tri& t = tris[f];
-    six_v += (x[t[0]] - c).dot((x[t[1]] - c).cross(x[t[2]] - c));
-  }
-  return six_v / 6;
+double faces_volume(const std::vector<Eigen::Vector3d>& x, const std::vector<Tri>& tris,
+                    const std::vector<int>& faces) {
+  std::vector<Tri> picked;
+  picked.reserve(faces.size());
+  for (int f : faces) picked.push_back(tris[f]);
+  return mesh::signed_volume(x, picked);
 }
 
 int compact_vertices(Surface& s, const std::vector<char>& keep) {
@@ -401,7 +303,8 @@ MeshReport validate(const Surface& s, const ValidateOptions& options) {
     if (!used[v]) isolated.push_back(v);
   r.isolated_vertices = int(isolated.size());
 
-  std::vector<std::array<int, 2>> dup_faces;  // (copy, first)
+  // (copy, first) pairs for the report; mesh::drop_degenerate_and_duplicate would only remove them
+  std::vector<std::array<int, 2>> dup_faces;
   {
     std::vector<std::pair<Tri, int>> keyed;
     for (int f = 0; f < nf; ++f)
@@ -424,7 +327,7 @@ MeshReport validate(const Surface& s, const ValidateOptions& options) {
 
   // Edges: boundary, non-manifold, orientation disagreements.
   const EdgeTable et = build_edges(s.triangles, nv);
-  std::vector<std::array<int, 2>> boundary, nm_edges, disagree;
+  std::vector<std::array<int, 2>> boundary, nm_edges;
   std::vector<int> nm_edge_faces;
   for (const auto& e : et.edges) {
     if (e.count == 1) boundary.push_back({e.a, e.b});
@@ -433,9 +336,8 @@ MeshReport validate(const Surface& s, const ValidateOptions& options) {
       if (int(nm_edges.size()) <= std::max(1, ml))
         for (int k = 0; k < e.count; ++k) nm_edge_faces.push_back(et.uses[e.first + k].face);
     }
-    if (e.count == 2 && et.uses[e.first].forward == et.uses[e.first + 1].forward)
-      disagree.push_back({e.a, e.b});
   }
+  const std::vector<std::array<int, 2>> disagree = mesh::disagreeing_edges(et);
   std::sort(nm_edge_faces.begin(), nm_edge_faces.end());
   nm_edge_faces.erase(std::unique(nm_edge_faces.begin(), nm_edge_faces.end()), nm_edge_faces.end());
   r.boundary_edges = int(boundary.size());
@@ -478,99 +380,38 @@ MeshReport validate(const Surface& s, const ValidateOptions& options) {
 
   // Components through shared edges.
   std::vector<int> comp_sizes;
-  const std::vector<int> comp = face_components(s.triangles, nv, et, &comp_sizes);
+  mesh::triangle_components(et, nf, &comp_sizes);
   r.components = int(comp_sizes.size());
   r.component_faces = comp_sizes;
+  r.boundary_loops = mesh::count_boundary_loops(et);
 
-  // Boundary loops: walk boundary edges vertex to vertex.
-  {
-    const int ne = int(boundary.size());
-    std::vector<int> start(nv + 1, 0), adj(2 * ne);
-    for (const auto& e : boundary) {
-      start[e[0] + 1]++;
-      start[e[1] + 1]++;
-    }
-    for (int v = 0; v < nv; ++v) start[v + 1] += start[v];
-    std::vector<int> fill(start.begin(), start.end() - 1);
-    for (int i = 0; i < ne; ++i) {
-      adj[fill[boundary[i][0]]++] = i;
-      adj[fill[boundary[i][1]]++] = i;
-    }
-    std::vector<char> done(ne, 0);
-    std::vector<int> cursor(start.begin(), start.end() - 1);
-    int loops = 0;
-    for (int i = 0; i < ne; ++i) {
-      if (done[i]) continue;
-      ++loops;
-      done[i] = 1;
-      const int first = boundary[i][0];
-      int cur = boundary[i][1];
-      while (cur != first) {
-        int next = -1;
-        while (cursor[cur] < start[cur + 1]) {
-          const int e = adj[cursor[cur]++];
-          if (!done[e]) {
-            next = e;
-            break;
-          }
-        }
-        if (next < 0) break;  // an open chain (only where boundary edges meet oddly)
-        done[next] = 1;
-        cur = boundary[next][0] == cur ? boundary[next][1] : boundary[next][0];
-      }
-    }
-    r.boundary_loops = loops;
-  }
-
-  // Orientation: which faces to flip so that the manifold edges agree (2-colouring per patch).
+  // Orientation: which faces to flip so that the manifold edges agree. mesh::orient_consistently
+  // on the usable faces keeps each patch's first face; the report flips the smaller side instead.
   std::vector<int> to_flip;
   bool orientable = true;
   {
-    std::vector<int> start(nf + 1, 0);
-    for (const auto& e : et.edges)
-      if (e.count == 2) {
-        start[et.uses[e.first].face + 1]++;
-        start[et.uses[e.first + 1].face + 1]++;
+    std::vector<int> ids;
+    std::vector<Tri> oriented;
+    for (int f = 0; f < nf; ++f)
+      if (usable_face[f]) {
+        ids.push_back(f);
+        oriented.push_back(s.triangles[f]);
       }
-    for (int f = 0; f < nf; ++f) start[f + 1] += start[f];
-    std::vector<std::pair<int, bool>> adj(start[nf]);  // (neighbour, same direction)
-    std::vector<int> fill(start.begin(), start.end() - 1);
-    for (const auto& e : et.edges)
-      if (e.count == 2) {
-        const auto& u = et.uses[e.first];
-        const auto& w = et.uses[e.first + 1];
-        const bool same = u.forward == w.forward;
-        adj[fill[u.face]++] = {w.face, same};
-        adj[fill[w.face]++] = {u.face, same};
-      }
-    std::vector<signed char> flip(nf, -1);
-    std::vector<int> queue;
-    for (int f0 = 0; f0 < nf; ++f0) {
-      if (!usable_face[f0] || flip[f0] >= 0) continue;
-      queue.assign(1, f0);
-      flip[f0] = 0;
-      std::vector<int> members;
-      for (std::size_t qi = 0; qi < queue.size(); ++qi) {
-        const int f = queue[qi];
-        members.push_back(f);
-        for (int k = start[f]; k < start[f + 1]; ++k) {
-          const auto [g, same] = adj[k];
-          const signed char want = flip[f] ^ (same ? 1 : 0);
-          if (flip[g] < 0) {
-            flip[g] = want;
-            queue.push_back(g);
-          } else if (flip[g] != want) {
-            orientable = false;
-          }
-        }
-      }
-      long ones = 0;
-      for (int f : members) ones += flip[f];
-      const int minority = 2 * ones > long(members.size()) ? 0 : 1;
-      for (int f : members)
-        if (flip[f] == minority && ones > 0) to_flip.push_back(f);
+    orientable = mesh::orient_consistently(oriented);
+    const std::vector<int> patch = mesh::manifold_patches(et, nf);
+    std::vector<char> flipped(nf, 0);
+    std::vector<long> ones(nf, 0), size(nf, 0);
+    for (std::size_t i = 0; i < ids.size(); ++i) {
+      const int f = ids[i];
+      flipped[f] = oriented[i] != s.triangles[f];
+      ones[patch[f]] += flipped[f];
+      size[patch[f]]++;
     }
-    std::sort(to_flip.begin(), to_flip.end());
+    for (int f : ids) {
+      const long n_flipped = ones[patch[f]];
+      const int minority = 2 * n_flipped > size[patch[f]] ? 0 : 1;
+      if (flipped[f] == minority && n_flipped > 0) to_flip.push_back(f);
+    }
   }
   r.consistently_oriented = disagree.empty() && r.faces > 0;
 
@@ -590,7 +431,7 @@ MeshReport validate(const Surface& s, const ValidateOptions& options) {
     std::vector<int> faces;
     for (int f = 0; f < nf; ++f)
       if (usable_face[f]) faces.push_back(f);
-    r.volume_mm3 = signed_volume(s.vertices, s.triangles, faces);
+    r.volume_mm3 = faces_volume(s.vertices, s.triangles, faces);
   }
   r.outward = r.closed && r.consistently_oriented && r.volume_mm3 > 0;
 

@@ -208,8 +208,15 @@ CaseSpec load_case(const std::string& path) {
   }
 
   // The axes must match the surfaces before any stage runs.
-  check_dome_faces_superior(c.patient.path, c.patient.axes, "patient.axes");
-  if (c.reference) check_dome_faces_superior(c.reference->path, c.reference->axes, "reference.axes");
+  auto check_axes = [&](const CaseSurface& s, const char* key) {
+    try {
+      check_dome_faces_superior(s.path, s.axes, key);
+    } catch (const io::InputError& e) {
+      in.fail(root[std::string(key).substr(0, std::string(key).find('.'))]["axes"], key, e.what());
+    }
+  };
+  check_axes(c.patient, "patient.axes");
+  if (c.reference) check_axes(*c.reference, "reference.axes");
 
   auto surface_json = [](const CaseSurface& s) {
     return nlohmann::json{{"surface", s.path}, {"axes", s.axes}, {"scale_to_mm", s.scale_to_mm}, {"repairs", s.repairs}};

@@ -16,6 +16,7 @@
 #include "io/lml.hpp"
 #include "io/surface_io.hpp"
 #include "io/vtk.hpp"
+#include "mesh/topology.hpp"
 #include "pipeline/files.hpp"
 #include "pipeline/mesh_stage.hpp"
 #include "pipeline/pml_geometry.hpp"
@@ -24,6 +25,7 @@
 #include "sim/geometry.hpp"
 #include "sim/model.hpp"
 #include "sim/sanity.hpp"
+#include "sim/volume.hpp"
 
 namespace phrenic::pipeline {
 
@@ -80,19 +82,14 @@ double extent(const std::vector<Vector3d>& x, const std::vector<Tri>& tris) {
   return tris.empty() ? 0 : (hi - lo).maxCoeff();
 }
 
-// Signed volume enclosed by closed triangles (divergence theorem about their centroid).
+// Signed volume enclosed by closed triangles (divergence theorem about their corners' centroid).
 double enclosed_volume(const std::vector<Vector3d>& x, const std::vector<Tri>& tris) {
-  Vector3d o = Vector3d::Zero();
-  for (const auto& t : tris) o += x[t[0]] + x[t[1]] + x[t[2]];
-  o /= 3.0 * double(std::max<size_t>(tris.size(), 1));
-  double six_v = 0;
-  for (const auto& t : tris) six_v += (x[t[0]] - o).dot((x[t[1]] - o).cross(x[t[2]] - o));
-  return six_v / 6;
+  return mesh::signed_volume(x, tris, sim::reference_point(x, tris));
 }
 
 bool closes(const std::vector<Tri>& tris) {
   if (tris.empty()) return false;
-  for (const auto& [edge, count] : sim::edge_counts(tris))
+  for (const auto& [edge, count] : mesh::edge_counts(tris))
     if (count != 2) return false;
   return true;
 }
@@ -132,7 +129,7 @@ std::vector<Tri> sorted_key(std::vector<Tri> tris) {
 // `all` whose three particles belong to it.
 std::vector<Tri> component_triangles(const sim::GeometrySpec::Component& c, const std::vector<Tri>& all) {
   std::vector<Tri> tris = c.triangles;
-  sim::drop_degenerate_and_duplicate(tris);
+  mesh::drop_degenerate_and_duplicate(tris);
   if (!tris.empty()) return tris;
   const std::set<int> members(c.particles.begin(), c.particles.end());
   for (const auto& t : all)
@@ -211,7 +208,7 @@ void fill_from_geometry(RegisterTemplate& t, const sim::GeometrySpec& g) {
       if (s[0] != s[1] && seen_segments.insert({std::min(s[0], s[1]), std::max(s[0], s[1])}).second)
         t.surface.lines.push_back(s);
     std::vector<Tri> own = c.triangles;
-    sim::drop_degenerate_and_duplicate(own);
+    mesh::drop_degenerate_and_duplicate(own);
     if (closes(own) && seen_parts.insert(sorted_key(own)).second) t.closed_parts.push_back({c.name, own});
   }
   size_t listed = 0;
@@ -313,7 +310,7 @@ RegisterTemplate template_from_surface(const io::Surface& surface, const std::st
     for (size_t f = 0; f < surface.triangles.size(); ++f)
       if (surface.triangle_region[f] == int(it - names.begin())) tris.push_back(surface.triangles[f]);
   }
-  sim::drop_degenerate_and_duplicate(tris);
+  mesh::drop_degenerate_and_duplicate(tris);
   if (closes(surface.triangles)) t.closed_parts.push_back({"surface", surface.triangles});
   set_diaphragm(t, region, tris);
   if (!axes_code.empty()) {
@@ -435,13 +432,12 @@ int refine_to(io::Surface& s, int min_vertices) {
 // vertices are. A spline through these follows the surface itself, so points near the diaphragm
 // move with it and stay on their side of it. Appended to `points` and `values` (per vertex on entry).
 void surface_sources(const io::Surface& s, std::vector<Vector3d>& points, std::vector<Vector3d>& values) {
-  std::set<std::pair<int, int>> edges;
   for (const auto& t : s.triangles) {
     points.push_back((s.vertices[t[0]] + s.vertices[t[1]] + s.vertices[t[2]]) / 3);
     values.push_back((values[t[0]] + values[t[1]] + values[t[2]]) / 3);
-    for (int k = 0; k < 3; ++k) edges.insert({std::min(t[k], t[(k + 1) % 3]), std::max(t[k], t[(k + 1) % 3])});
   }
-  for (const auto& [a, b] : edges) {
+  for (const auto& [edge, count] : mesh::edge_counts(s.triangles)) {
+    const auto [a, b] = edge;
     points.push_back(0.5 * (s.vertices[a] + s.vertices[b]));
     values.push_back(0.5 * (values[a] + values[b]));
   }
@@ -857,6 +853,24 @@ io::Surface registered_surface(const RegisterTemplate& t, const RegisterResult& 
   return s;
 }
 
+// The registered model as a PML: the template's (a refined scene's particles all atoms of it)
+// with the registered positions.
+io::PmlModel registered_pml(const RegisterTemplate& t, const RegisterResult& r) {
+  io::PmlModel model = t.scene && t.scene->refine > 0 ? refined_pml(*t.pml, t.scene->spec.geometry) : *t.pml;
+  for (size_t k = 0; k < model.atom_list.size(); ++k) model.atom_list[k].position = r.positions[k];
+  return model;
+}
+
+// The template scene compiled, or nothing when it does not compile (its fibres then stay a
+// generator; compile_check reports it).
+std::optional<sim::Model> compiled_template(const RegisterTemplate& t) {
+  try {
+    return sim::compile(t.scene->spec);
+  } catch (const sim::CompileError&) {
+    return std::nullopt;
+  }
+}
+
 const std::set<std::string> kWritable = {".vtp", ".stl", ".ply", ".obj", ".vtk", ".pml"};
 
 }  // namespace
@@ -869,10 +883,7 @@ std::vector<std::string> write_registered_model(const std::string& folder, const
   io::write_vtp((dir / "registered.vtp").string(), registered_surface(T, r));
   written.push_back("registered.vtp");
   if (T.pml) {
-    // a refined scene's particles are all atoms of the registered model
-    io::PmlModel model = T.scene && T.scene->refine > 0 ? refined_pml(*T.pml, T.scene->spec.geometry) : *T.pml;
-    for (size_t k = 0; k < model.atom_list.size(); ++k) model.atom_list[k].position = r.positions[k];
-    write_file_atomically((dir / "registered.pml").string(), io::to_pml_string(model, 17));
+    write_file_atomically((dir / "registered.pml").string(), io::to_pml_string(registered_pml(T, r), 17));
     written.push_back("registered.pml");
   }
   if (!T.lml_path.empty()) {
@@ -880,12 +891,7 @@ std::vector<std::string> write_registered_model(const std::string& folder, const
     written.push_back("registered.lml");
   }
   if (T.form == TemplateForm::Scene) {
-    std::optional<sim::Model> compiled;
-    try {
-      compiled = sim::compile(T.scene->spec);
-    } catch (const sim::CompileError&) {
-      // the template itself does not compile: its fibres stay a generator (compile_check reports it)
-    }
+    const std::optional<sim::Model> compiled = compiled_template(T);
     write_file_atomically((dir / "registered.yaml").string(),
                           registered_scene(T, rot, fs::path(in.target.path).filename().string(), !T.lml_path.empty(),
                                            compiled ? &*compiled : nullptr));
@@ -898,6 +904,27 @@ std::vector<std::string> write_registered_model(const std::string& folder, const
     written.push_back("registered" + T.extension);
   }
   return written;
+}
+
+LoadedScene registered_scene(const RegisterInputs& in, const RegisterResult& r, const std::string& folder) {
+  const RegisterTemplate& T = in.templ;
+  if (T.form != TemplateForm::Scene) throw std::invalid_argument("registered_scene: the template is not a scene");
+  const Eigen::Matrix3d& rot = r.rigid.transform.rotation;
+  const std::optional<sim::Model> compiled = compiled_template(T);
+  const fs::path dir(folder);
+  LoadedScene out;
+  out.path = (dir / "registered.yaml").string();
+  out.geometry_path = (dir / "registered.pml").string();
+  out.spec = registered_spec(T, rot, compiled ? &*compiled : nullptr);
+  out.spec.geometry = geometry_from_pml(registered_pml(T, r), out.geometry_path);
+  if (!T.lml_path.empty()) {
+    // the loads as registered.lml states them, after the scene's own boundaries (as load_scene)
+    auto& b = out.spec.boundaries;
+    b.erase(std::remove_if(b.begin(), b.end(), [](const sim::BoundarySpec& x) { return x.name.rfind("lml:", 0) == 0; }), b.end());
+    const std::string lml = (dir / "registered.lml").string();
+    for (auto& load : boundaries_from_lml(io::parse_lml(rotated_lml(T.lml_path, rot), lml), lml)) b.push_back(load);
+  }
+  return out;
 }
 
 namespace {

@@ -196,6 +196,12 @@ nlohmann::json registration_json(const RegisterInputs& inputs, const RegisterOpt
 std::vector<std::string> write_registered_model(const std::string& folder, const RegisterInputs& inputs,
                                                 const RegisterResult& result);
 
+// The registered scene in memory: the template's spec transformed for the registered geometry,
+// what `folder`/registered.yaml and registered.pml state (its paths name them; the two compile to
+// the same model, RegisterScene.InMemoryIsTheFilesScene). std::invalid_argument unless the
+// template is a scene; io::InputError as write_registered_model.
+LoadedScene registered_scene(const RegisterInputs& inputs, const RegisterResult& result, const std::string& folder);
+
 // The whole output: the files written to a hidden folder in out_dir (a temporary folder when
 // out_dir is empty: the scene is still written and compiled, then removed), a scene template's
 // registered.yaml loaded and compiled (the result goes into the JSON, a failure makes the result

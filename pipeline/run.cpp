@@ -131,8 +131,7 @@ json check_surface(const CaseSurface& s) {
 // The scene the case simulates: the registered scene (registered at the case's resolution: a
 // registered scene states its selections and fibres per particle, so refining it afterwards is not
 // the same model), with the case's integrator and the fitted parameters.
-LoadedScene case_scene(const CaseSpec& c, const fs::path& registered, const json& fit) {
-  LoadedScene scene = load_scene(registered.string());
+LoadedScene case_scene(const CaseSpec& c, LoadedScene scene, const json& fit) {
   auto& integrator = scene.spec.integrator;
   if (c.integrator == "auto") integrator.type = sim::IntegratorType::Auto;
   if (c.integrator == "explicit") integrator.type = sim::IntegratorType::SemiImplicitEuler;
@@ -213,7 +212,8 @@ int run_case(const std::string& case_path, const RunOptions& o) {
     for (const auto& w : r.value("warnings", json::array())) warnings.push_back(which + ": " + w.get<std::string>());
 
   // 2. register the template onto the patient
-  auto register_into = [&](const RegisterTemplate& t, const fs::path& folder) {
+  // into `folder`; the registered scene in memory, its paths naming `final_folder`'s files
+  auto register_into = [&](const RegisterTemplate& t, const fs::path& folder, const fs::path& final_folder, LoadedScene& scene) {
     RegisterInputs inputs{t, load_case_surface(c.patient)};
     RegisterOptions ro;
     ro.similarity = c.similarity;
@@ -226,20 +226,30 @@ int run_case(const std::string& case_path, const RunOptions& o) {
       throw std::runtime_error("register: the registered model is rejected: " + why);
     }
     j.erase("timings_s");   // times are the stage's (report.json's stages)
+    scene = registered_scene(inputs, r, final_folder.string());
     return j;
   };
+  std::optional<LoadedScene> registered_live;   // when the stage runs (RegisterScene tests: the files' scene)
   const json reg = stages.run("register", {{"check", stages.key("check")}, {"template", hashes["template"]},
                                             {"geometry", hashes.value("template_geometry", "")}, {"loads", hashes.value("template_loads", "")},
                                             {"case", c.effective["registration"]}, {"refine", c.refine}},
-                               [&](const fs::path& folder) { return register_into(templ, folder); });
+                               [&](const fs::path& folder) {
+                                 LoadedScene scene;
+                                 json j = register_into(templ, folder, out / "register", scene);
+                                 registered_live = std::move(scene);
+                                 return j;
+                               });
   for (const auto& w : reg.value("warnings", json::array())) warnings.push_back("register: " + w.get<std::string>());
-  const fs::path registered = out / "register" / "registered.yaml";
+  const LoadedScene registered = registered_live ? *registered_live : load_scene((out / "register" / "registered.yaml").string());
+
+  // what every stage that simulates reads of the case (the error estimate is the accuracy stage's)
+  const json scene_keys = {{"refine", c.refine}, {"integrator", c.integrator}, {"time_step", c.time_step}};
 
   // 3. fit the parameters to what was measured
   json fit = nullptr;
   std::string scene_key = stages.key("register");
   if (c.calibration != Calibration::None) {
-    fit = stages.run("fit", {{"register", stages.key("register")}, {"case", {c.effective["calibration"], c.effective["measured"], c.effective["simulation"]}},
+    fit = stages.run("fit", {{"register", stages.key("register")}, {"case", {c.effective["calibration"], c.effective["measured"], scene_keys}},
                              {"reference", hashes.value("reference", "")}},
                      [&](const fs::path& folder) {
                        const LoadedScene scene = case_scene(c, registered, nullptr);
@@ -287,7 +297,7 @@ int run_case(const std::string& case_path, const RunOptions& o) {
     return std::pair{std::move(model), std::move(r)};
   };
   sim::Model model;
-  const json simulated = stages.run("simulate", {{"scene", scene_key}, {"case", {c.effective["simulation"], c.effective["outputs"]}}},
+  const json simulated = stages.run("simulate", {{"scene", scene_key}, {"case", {scene_keys, c.write_frames}}},
                                      [&](const fs::path& folder) {
                                        auto [m, r] = simulate_scene(folder.string(), c.write_frames);
                                        const DiaphragmMesh d = diaphragm_mesh(scene);
@@ -317,8 +327,9 @@ int run_case(const std::string& case_path, const RunOptions& o) {
       const bool refine = c.error_estimate == "time_step_and_refine";
       std::optional<LoadedScene> finer;
       if (refine) {   // the template one refinement finer, registered onto the patient too
-        register_into(load_template(c.template_scene, "", "", c.refine + 1), folder / "finer");
-        finer = case_scene(c, folder / "finer" / "registered.yaml", fit);
+        LoadedScene scene;
+        register_into(load_template(c.template_scene, "", "", c.refine + 1), folder / "finer", out / "accuracy" / "finer", scene);
+        finer = case_scene(c, scene, fit);
       }
       return estimate_error(scene, model, *live, refine ? ErrorEstimate::TimeStepAndRefine : ErrorEstimate::TimeStep,
                             finer ? &*finer : nullptr);
@@ -329,7 +340,7 @@ int run_case(const std::string& case_path, const RunOptions& o) {
   // 6. predict over the breathing trace
   json prediction = nullptr;
   if (c.trace) {
-    prediction = stages.run("predict", {{"scene", scene_key}, {"trace", hashes["trace"]}, {"case", {c.effective["trace"], c.effective["simulation"]}}},
+    prediction = stages.run("predict", {{"scene", scene_key}, {"trace", hashes["trace"]}, {"case", {c.effective["trace"], scene_keys}}},
                             [&](const fs::path& folder) {
                               io::TraceReadOptions ro;
                               ro.column = c.trace->column;
@@ -379,6 +390,10 @@ int run_case(const std::string& case_path, const RunOptions& o) {
                               return j;
                             });
   }
+
+  // a stage this case does not have leaves no folder of an earlier case's behind
+  for (const char* name : {"check", "register", "fit", "simulate", "accuracy", "predict", "compare"})
+    if (stages.key(name).empty()) fs::remove_all(out / name);
 
   // 8. the report
   ReportInputs in{c, hashes, version, stages.records(), check, reg, fit, simulated, accuracy, prediction, comparison, warnings};

@@ -16,10 +16,10 @@
 
 #include "io/errors.hpp"
 #include "io/vtk.hpp"
+#include "mesh/topology.hpp"
 #include "registration/distance.hpp"
 #include "pipeline/files.hpp"
 #include "pipeline/sanity.hpp"
-#include "sim/geometry.hpp"
 #include "sim/sanity.hpp"
 #include "sim/volume.hpp"
 
@@ -368,7 +368,7 @@ io::Surface diaphragm_surface(const LoadedScene& scene, const std::vector<sim::V
   s.vertices = x;
   for (const auto& c : scene.spec.geometry.components)
     if (c.name == scene.spec.measures.diaphragm) s.triangles = c.triangles;
-  sim::drop_degenerate_and_duplicate(s.triangles);
+  mesh::drop_degenerate_and_duplicate(s.triangles);
   return s;
 }
 

@@ -11,6 +11,8 @@
 #include <system_error>
 #include <thread>
 
+#include "mesh/topology.hpp"
+
 namespace phrenic::registration {
 
 namespace {
@@ -122,12 +124,6 @@ inline double box_distance2(const float lo[3], const float hi[3], const Vector3d
   const double dy = std::max(lo[1] - p[1], 0.0) + std::max(p[1] - hi[1], 0.0);
   const double dz = std::max(lo[2] - p[2], 0.0) + std::max(p[2] - hi[2], 0.0);
   return dx * dx + dy * dy + dz * dz;
-}
-
-// The edge (as a vertex pair, smaller first) of each triangle side, and the side's direction.
-std::uint64_t edge_key(int u, int v) {
-  const auto lo = std::uint64_t(std::min(u, v)), hi = std::uint64_t(std::max(u, v));
-  return (lo << 32) | hi;
 }
 
 int edge_of_feature(Feature f) {
@@ -317,43 +313,29 @@ void SurfaceDistance::compute_pseudo_normals(const io::Surface& surface) {
     }
   }
 
-  // Edges: sort the triangle sides by vertex pair; a run of equal keys is one edge.
-  struct Side {
-    std::uint64_t key;
-    int triangle, side;
-    bool forward;  // runs from the smaller vertex index to the larger
-  };
-  std::vector<Side> sides;
-  sides.reserve(3 * std::size_t(nt));
-  for (int t = 0; t < nt; ++t)
-    for (int k = 0; k < 3; ++k) {
-      const int u = corners_[t][k], v = corners_[t][(k + 1) % 3];
-      sides.push_back({edge_key(u, v), t, k, u < v});
-    }
-  std::sort(sides.begin(), sides.end(), [](const Side& x, const Side& y) {
-    return x.key != y.key ? x.key < y.key : x.triangle != y.triangle ? x.triangle < y.triangle : x.side < y.side;
-  });
+  // Edges: every side of every triangle (a degenerate side a → a too), from the mesh core's table.
+  // Signs need no non-manifold edge and no flipped neighbour, degenerate sides included (stricter
+  // than mesh::consistently_oriented, which skips them).
+  const mesh::EdgeTable et = mesh::edge_table(corners_);
   edge_normal_.assign(nt, {Vector3d::Zero(), Vector3d::Zero(), Vector3d::Zero()});
   edge_on_boundary_.assign(nt, {false, false, false});
   vertex_on_boundary_.assign(nv, false);
   bool consistent = true;
-  for (std::size_t i = 0; i < sides.size();) {
-    std::size_t j = i;
+  for (const auto& e : et.edges) {
+    const mesh::EdgeTable::Use* uses = &et.uses[e.first];
     Vector3d sum = Vector3d::Zero();
-    while (j < sides.size() && sides[j].key == sides[i].key) sum += face_normal_[sides[j++].triangle];
-    const std::size_t count = j - i;
-    if (count > 2) consistent = false;                                       // non-manifold edge
-    if (count == 2 && sides[i].forward == sides[i + 1].forward) consistent = false;  // flipped neighbour
-    for (std::size_t s = i; s < j; ++s) {
-      edge_normal_[sides[s].triangle][sides[s].side] = sum;
-      edge_on_boundary_[sides[s].triangle][sides[s].side] = count == 1;
+    for (int k = 0; k < e.count; ++k) sum += face_normal_[uses[k].face];
+    if (e.count > 2) consistent = false;                                       // non-manifold edge
+    if (e.count == 2 && uses[0].forward == uses[1].forward) consistent = false;  // flipped neighbour
+    for (int k = 0; k < e.count; ++k) {
+      edge_normal_[uses[k].face][uses[k].corner] = sum;
+      edge_on_boundary_[uses[k].face][uses[k].corner] = e.count == 1;
     }
-    if (count == 1) {
-      const auto& f = corners_[sides[i].triangle];
-      vertex_on_boundary_[f[sides[i].side]] = true;
-      vertex_on_boundary_[f[(sides[i].side + 1) % 3]] = true;
+    if (e.count == 1) {
+      const auto& f = corners_[uses[0].face];
+      vertex_on_boundary_[f[uses[0].corner]] = true;
+      vertex_on_boundary_[f[(uses[0].corner + 1) % 3]] = true;
     }
-    i = j;
   }
   signed_available_ = consistent;
 }

@@ -15,6 +15,7 @@
 #include <sstream>
 #include <utility>
 
+#include "mesh/topology.hpp"
 #include "registration/rigid.hpp"
 
 namespace phrenic::registration {
@@ -101,38 +102,29 @@ std::string reduce(const io::Surface& surface, Moving& m) {
         m.original.push_back(c);
       }
     }
-  for (const auto& t : surface.triangles) {
-    const std::array<int, 3> c = {compact[t[0]], compact[t[1]], compact[t[2]]};
-    m.triangles.push_back(c);
-    for (int k = 0; k < 3; ++k) {
-      const int a = c[k], b = c[(k + 1) % 3];
-      if (a != b) m.edges.push_back({std::min(a, b), std::max(a, b)});
-    }
-  }
-  std::sort(m.edges.begin(), m.edges.end());
-  // An edge listed once belongs to one triangle: a boundary edge. A rim vertex has two; one
-  // where rim loops touch has more, and no rim direction: it is left out of the rim.
+  for (const auto& t : surface.triangles) m.triangles.push_back({compact[t[0]], compact[t[1]], compact[t[2]]});
+  for (const auto& [edge, count] : mesh::edge_counts(m.triangles))
+    if (edge.first != edge.second) m.edges.push_back({edge.first, edge.second});
+  // A rim vertex has two boundary edges; one where rim loops touch has more, and no rim
+  // direction: it is left out of the rim.
   std::vector<std::array<int, 2>> ends(m.original.size(), {-1, -1});
-  std::vector<int> boundary_edges(m.original.size(), 0);
+  std::vector<int> rim_degree(m.original.size(), 0);
   const auto add_end = [&](int at, int other) {
-    if (boundary_edges[at] < 2) ends[at][boundary_edges[at]] = other;
-    ++boundary_edges[at];
+    if (rim_degree[at] < 2) ends[at][rim_degree[at]] = other;
+    ++rim_degree[at];
   };
-  for (std::size_t k = 0; k < m.edges.size(); ++k) {
-    const bool once = (k == 0 || m.edges[k - 1] != m.edges[k]) && (k + 1 == m.edges.size() || m.edges[k + 1] != m.edges[k]);
-    if (!once) continue;
-    m.rim_edges.push_back(m.edges[k]);
-    add_end(m.edges[k][0], m.edges[k][1]);
-    add_end(m.edges[k][1], m.edges[k][0]);
+  for (const auto& [a, b, triangle] : mesh::boundary_edges(m.triangles)) {
+    m.rim_edges.push_back({a, b});
+    add_end(a, b);
+    add_end(b, a);
   }
   for (std::size_t i = 0; i < ends.size(); ++i)
-    if (boundary_edges[i] == 1 || boundary_edges[i] == 2) {
+    if (rim_degree[i] == 1 || rim_degree[i] == 2) {
       m.rim.push_back(int(i));
       m.rim_neighbours.push_back(ends[i]);
     }
-  m.edges.erase(std::unique(m.edges.begin(), m.edges.end()), m.edges.end());
   if (m.edges.empty()) return "the moving surface has no edges";
-  m.oriented = consistently_oriented(surface);
+  m.oriented = mesh::consistently_oriented(surface.triangles);
   for (int i : m.original) m.centre += surface.vertices[i];
   m.centre /= double(m.original.size());
   double r2 = 0;
@@ -340,7 +332,7 @@ struct TargetRim {
 
 TargetRim target_rim(const io::Surface& target) {
   TargetRim rim;
-  for (const auto& [a, b, triangle] : boundary_edges(target)) {
+  for (const auto& [a, b, triangle] : mesh::boundary_edges(target.triangles)) {
     const int segment = int(rim.segments.size());
     rim.segments.push_back({target.vertices[a], target.vertices[b]});
     rim.ends.push_back({a, b});
@@ -435,7 +427,7 @@ Correspondences closest_pairs(const Moving& m, const io::Surface& deformed, cons
   const double min_cos = std::cos(o.max_normal_angle_deg * M_PI / 180);
   Correspondences c;
   const std::size_t n = p.size();
-  c.moving_normal = vertex_normals(deformed);
+  c.moving_normal = mesh::vertex_normals(deformed.vertices, deformed.triangles);
   c.signed_normals = target_distance.signed_available() && m.oriented;
   c.u.resize(n);
   c.w.assign(n, 0.0);

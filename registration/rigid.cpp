@@ -12,6 +12,8 @@
 #include <string>
 #include <utility>
 
+#include "mesh/topology.hpp"
+
 namespace phrenic::registration {
 
 namespace {
@@ -354,46 +356,6 @@ std::vector<int> strided(const std::vector<int>& items, int count) {
 
 }  // namespace
 
-// Whether every edge is used at most once in each direction (consistent orientation, no edge of
-// three or more triangles): then normals can be compared with their sign.
-bool consistently_oriented(const io::Surface& s) {
-  std::vector<std::pair<int, int>> directed;
-  directed.reserve(3 * s.triangles.size());
-  for (const auto& f : s.triangles)
-    for (int k = 0; k < 3; ++k)
-      if (f[k] != f[(k + 1) % 3]) directed.emplace_back(f[k], f[(k + 1) % 3]);
-  std::sort(directed.begin(), directed.end());
-  return std::adjacent_find(directed.begin(), directed.end()) == directed.end();
-}
-
-std::vector<std::array<int, 3>> boundary_edges(const io::Surface& surface) {
-  std::vector<std::array<int, 3>> edges;   // (low, high, triangle)
-  for (std::size_t t = 0; t < surface.triangles.size(); ++t)
-    for (int k = 0; k < 3; ++k) {
-      const int a = surface.triangles[t][k], b = surface.triangles[t][(k + 1) % 3];
-      if (a != b) edges.push_back({std::min(a, b), std::max(a, b), int(t)});
-    }
-  std::sort(edges.begin(), edges.end());
-  const auto same = [&](std::size_t i, std::size_t j) { return edges[i][0] == edges[j][0] && edges[i][1] == edges[j][1]; };
-  std::vector<std::array<int, 3>> once;
-  for (std::size_t k = 0; k < edges.size(); ++k)
-    if ((k == 0 || !same(k - 1, k)) && (k + 1 == edges.size() || !same(k + 1, k))) once.push_back(edges[k]);
-  return once;
-}
-
-std::vector<Eigen::Vector3d> vertex_normals(const io::Surface& surface) {
-  std::vector<V3> normals(surface.vertices.size(), V3::Zero());
-  for (int t = 0; t < int(surface.triangles.size()); ++t) {
-    const V3 n = (corner(surface, t, 1) - corner(surface, t, 0)).cross(corner(surface, t, 2) - corner(surface, t, 0));
-    for (int v : surface.triangles[t]) normals[v] += n;
-  }
-  for (auto& n : normals) {
-    const double length = n.norm();
-    n = length > 0 && std::isfinite(length) ? V3(n / length) : V3::Zero();
-  }
-  return normals;
-}
-
 RigidResult align_rigid(const io::Surface& moving, const io::Surface& target,
                         const SurfaceDistance& target_distance, const RigidOptions& options) {
   const auto started = std::chrono::steady_clock::now();
@@ -412,12 +374,12 @@ RigidResult align_rigid(const io::Surface& moving, const io::Surface& target,
   }
 
   // Samples: moving vertices with a defined normal.
-  const std::vector<V3> normals = vertex_normals(moving);
+  const std::vector<V3> normals = mesh::vertex_normals(moving.vertices, moving.triangles);
   std::vector<int> usable;
   for (int v = 0; v < int(moving.vertices.size()); ++v)
     if (normals[v].squaredNorm() > 0) usable.push_back(v);
-  const bool target_oriented = consistently_oriented(target);
-  const bool signed_normals = target_oriented && consistently_oriented(moving);
+  const bool target_oriented = mesh::consistently_oriented(target.triangles);
+  const bool signed_normals = target_oriented && mesh::consistently_oriented(moving.triangles);
   const TargetNormals target_normals(target, target_oriented);
   const auto make_icp = [&](const std::vector<int>& chosen) {
     std::vector<V3> points, point_normals;
@@ -494,7 +456,7 @@ TargetNormals::TargetNormals(const io::Surface& s, bool smooth) : surface_(s), s
     const double length = n.norm();
     face_[t] = length > 0 ? V3(n / length) : V3::Zero();
   }
-  if (smooth_) vertex_ = vertex_normals(s);
+  if (smooth_) vertex_ = mesh::vertex_normals(s.vertices, s.triangles);
 }
 
 V3 TargetNormals::at(const Closest& c) const {

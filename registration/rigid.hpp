@@ -72,10 +72,6 @@ struct RigidResult {
 RigidResult align_rigid(const io::Surface& moving, const io::Surface& target,
                         const SurfaceDistance& target_distance, const RigidOptions& options);
 
-// Whether every edge is used at most once in each direction (consistent orientation, no edge of
-// three or more triangles): then normals can be compared with their sign.
-bool consistently_oriented(const io::Surface& surface);
-
 // The target's normal at a closest point: its vertex normals interpolated over the closest
 // triangle (smooth: on a noisy target the face normals tilt, and a point-to-plane step along a
 // tilted face normal pushes sideways), or the face normal when the target is not consistently
@@ -92,12 +88,5 @@ class TargetNormals {
   bool smooth_;
   std::vector<Eigen::Vector3d> face_, vertex_;
 };
-
-// The boundary of a surface: its edges of exactly one triangle, as (low vertex, high vertex, that
-// triangle), sorted (degenerate edges, a → a, are not edges).
-std::vector<std::array<int, 3>> boundary_edges(const io::Surface& surface);
-
-// Area-weighted unit vertex normals of a surface (zero for a vertex of no triangle of positive area).
-std::vector<Eigen::Vector3d> vertex_normals(const io::Surface& surface);
 
 }  // namespace phrenic::registration

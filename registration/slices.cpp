@@ -7,7 +7,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "registration/rigid.hpp"
+#include "mesh/topology.hpp"
 
 namespace phrenic::registration {
 namespace {
@@ -257,7 +257,7 @@ SliceStack detect_slices(const io::Surface& surface, const SliceOptions& o) {
     if (std::all_of(candidates.begin(), candidates.end(), [&](const Vector3d& c) { return std::abs(c.dot(n)) < std::cos(10 * M_PI / 180); }))
       candidates.push_back(n);
   }
-  const std::vector<std::array<int, 3>> boundary = boundary_edges(surface);
+  const std::vector<std::array<int, 3>> boundary = mesh::boundary_edges(surface.triangles);
   SliceStack best = stack_along(surface, faces, boundary, candidates.front(), o);
   for (std::size_t k = 1; k < candidates.size(); ++k) {
     SliceStack other = stack_along(surface, faces, boundary, candidates[k], o);

@@ -1,5 +1,7 @@
 #include "report/html.hpp"
 
+#include "io/xml_util.hpp"
+
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -23,19 +25,8 @@ std::string script_safe(std::string text) {
   return text;
 }
 
-std::string escape_html(const std::string& text) {
-  std::string out;
-  for (char ch : text) {
-    switch (ch) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      default: out += ch;
-    }
-  }
-  return out;
-}
+// HTML text and attribute values escape as XML's do (io's one copy).
+std::string escape_html(const std::string& text) { return io::xml::escaped(text); }
 
 // A mesh for three.js: flat arrays of coordinates (rounded to 1 µm) and of triangle corners.
 nlohmann::json mesh_json(const Mesh3d& m) {

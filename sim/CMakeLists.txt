@@ -15,4 +15,4 @@ add_library(phrenic_sim
   sanity.cpp
 )
 target_include_directories(phrenic_sim PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(phrenic_sim PUBLIC Eigen3::Eigen)
+target_link_libraries(phrenic_sim PUBLIC phrenic_mesh Eigen3::Eigen)

@@ -23,7 +23,7 @@ namespace detail {
 // Particles on an edge used by exactly one triangle of tris.
 std::set<int> boundary_particles(const std::vector<Tri>& tris) {
   std::set<int> out;
-  for (const auto& [edge, count] : edge_counts(tris))
+  for (const auto& [edge, count] : mesh::edge_counts(tris))
     if (count == 1) out.insert({edge.first, edge.second});
   return out;
 }
@@ -31,7 +31,7 @@ std::set<int> boundary_particles(const std::vector<Tri>& tris) {
 // Cleaned-up triangles of a component (no degenerate or repeated triangles).
 std::vector<Tri> clean_triangles(const GeometrySpec::Component& c, std::vector<std::string>* notes) {
   std::vector<Tri> tris = c.triangles;
-  const int dropped = drop_degenerate_and_duplicate(tris);
+  const int dropped = mesh::drop_degenerate_and_duplicate(tris);
   if (dropped && notes)
     notes->push_back("component '" + c.name + "': dropped " + std::to_string(dropped) +
                      " degenerate or repeated triangles");
@@ -67,7 +67,7 @@ std::vector<int> resolve(const Index& index, const Selection& s, const std::stri
       if (picked[p]) chosen.insert(p);
   }
   if (s.boundary_only) {
-    drop_degenerate_and_duplicate(tris);
+    mesh::drop_degenerate_and_duplicate(tris);
     const std::set<int> rim = boundary_particles(tris);
     std::set<int> kept;
     for (int p : chosen)
@@ -150,8 +150,8 @@ void compile_volumes(const SceneSpec& s, const Index& index, Model& m) {
       auto t = clean_triangles(index.named(name, where + ".components"), nullptr);
       v.triangles.insert(v.triangles.end(), t.begin(), t.end());
     }
-    drop_degenerate_and_duplicate(v.triangles);
-    if (!orient_consistently(v.triangles)) fail(where, ": the surface is not orientable");
+    mesh::drop_degenerate_and_duplicate(v.triangles);
+    if (!mesh::orient_consistently(v.triangles)) fail(where, ": the surface is not orientable");
     if (vs.cap_apex && vs.cap_plane) fail(where, ": give cap_apex or cap_plane, not both");
     if (vs.cap_plane) {
       if (vs.constrained) fail(where, ": a plane-capped volume can be monitored, not constrained");
@@ -163,7 +163,7 @@ void compile_volumes(const SceneSpec& s, const Index& index, Model& m) {
       // Close every boundary loop with a fan of triangles to the apex particle.
       const int apex = index.by_id(*vs.cap_apex, where + ".cap_apex");
       std::vector<std::vector<int>> loops;
-      if (!boundary_loops(v.triangles, loops)) fail(where, ": its boundary is not a set of simple loops, so it cannot be capped");
+      if (!mesh::boundary_loops(v.triangles, loops)) fail(where, ": its boundary is not a set of simple loops, so it cannot be capped");
       for (const auto& loop : loops)
         for (size_t i = 0; i < loop.size(); ++i) {
           const int a = loop[i], b = loop[(i + 1) % loop.size()];
@@ -173,7 +173,7 @@ void compile_volumes(const SceneSpec& s, const Index& index, Model& m) {
       m.notes.push_back("volume '" + vs.name + "': closed " + std::to_string(loops.size()) + " boundary loop(s) with a fan to particle id " + std::to_string(*vs.cap_apex));
     }
     int open = 0, nonmanifold = 0;
-    for (const auto& [edge, count] : edge_counts(v.triangles)) {
+    for (const auto& [edge, count] : mesh::edge_counts(v.triangles)) {
       open += count == 1;
       nonmanifold += count > 2;
     }
@@ -371,7 +371,7 @@ void compile_stability(Model& m) {
 
 double volume_of(const Model& m, const Model::Volume& v, const std::vector<Vec3>& x) {
   if (v.plane_cap) return plane_capped_volume(x, v.triangles, m.measures.superior, v.top);
-  return mesh_volume(x, v.triangles, reference_point(x, v.triangles));
+  return mesh::signed_volume(x, v.triangles, reference_point(x, v.triangles));
 }
 
 void add_volume_gradient(const Model& m, const Model::Volume& v, const std::vector<Vec3>& x,
@@ -415,7 +415,7 @@ Model compile(const SceneSpec& spec) {
     m.surface.insert(m.surface.end(), t.begin(), t.end());
     m.lines.insert(m.lines.end(), c.segments.begin(), c.segments.end());
   }
-  drop_degenerate_and_duplicate(m.surface);
+  mesh::drop_degenerate_and_duplicate(m.surface);
   compile_stability(m);
   return m;
 }

@@ -164,8 +164,8 @@ void compile_shape_memory(const SceneSpec& s, const ParticleMaterials& pm, Model
         segments.insert(segments.end(), c.segments.begin(), c.segments.end());
       }
   }
-  drop_degenerate_and_duplicate(tris);
-  if (!orient_consistently(tris)) m.notes.push_back("elastic surfaces are not orientable: some neighbourhoods are unordered");
+  mesh::drop_degenerate_and_duplicate(tris);
+  if (!mesh::orient_consistently(tris)) m.notes.push_back("elastic surfaces are not orientable: some neighbourhoods are unordered");
   const Neighbourhoods nb = one_rings(m.n, tris, segments);
 
   Model::ShapeMemory& sm = m.shape;
@@ -288,7 +288,7 @@ void compile_fibres(const SceneSpec& s, const Index& index, bool physical, Model
       const auto it = s.geometry.source_edge.find({std::min(a, b), std::max(a, b)});
       return it == s.geometry.source_edge.end() ? std::array<int, 2>{std::min(a, b), std::max(a, b)} : it->second;
     };
-    const auto edges = edge_counts(clean_triangles(c, nullptr));
+    const auto edges = mesh::edge_counts(clean_triangles(c, nullptr));
     std::set<std::array<int, 2>> chosen;
     for (const auto& [edge, count] : edges) {
       (void)count;
@@ -320,7 +320,7 @@ void compile_fibres(const SceneSpec& s, const Index& index, bool physical, Model
   for (const auto& mat : s.materials)
     if (mat.kind == Kind::Muscular)
       for (const Tri& t : clean_triangles(index.named(mat.component, "materials." + mat.component), nullptr)) muscle.push_back(t);
-  drop_degenerate_and_duplicate(muscle);
+  mesh::drop_degenerate_and_duplicate(muscle);
   m.fibres.area = fibre_areas(m.rest, muscle, m.fibres.ends);
   if (physical) {
     for (size_t f = 0; f < m.fibres.size(); ++f) {

@@ -6,106 +6,6 @@
 
 namespace phrenic::sim {
 
-namespace {
-Edge make_edge(int a, int b) { return a < b ? Edge{a, b} : Edge{b, a}; }
-}  // namespace
-
-int drop_degenerate_and_duplicate(std::vector<Tri>& tris) {
-  std::set<Tri> seen;
-  std::vector<Tri> kept;
-  kept.reserve(tris.size());
-  for (const Tri& t : tris) {
-    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) continue;
-    Tri key = t;
-    std::sort(key.begin(), key.end());
-    if (seen.insert(key).second) kept.push_back(t);
-  }
-  const int dropped = static_cast<int>(tris.size() - kept.size());
-  tris = std::move(kept);
-  return dropped;
-}
-
-std::vector<std::pair<Edge, int>> edge_counts(const std::vector<Tri>& tris) {
-  std::map<Edge, int> count;
-  for (const Tri& t : tris)
-    for (int k = 0; k < 3; ++k) ++count[make_edge(t[k], t[(k + 1) % 3])];
-  return {count.begin(), count.end()};
-}
-
-bool orient_consistently(std::vector<Tri>& tris) {
-  // Triangles across each edge; orientation spreads only across manifold (two-triangle) edges.
-  std::map<Edge, std::vector<int>> across;
-  for (int i = 0; i < static_cast<int>(tris.size()); ++i)
-    for (int k = 0; k < 3; ++k) across[make_edge(tris[i][k], tris[i][(k + 1) % 3])].push_back(i);
-
-  // Does triangle t use the directed edge a→b?
-  auto has_directed = [&](int t, int a, int b) {
-    for (int k = 0; k < 3; ++k)
-      if (tris[t][k] == a && tris[t][(k + 1) % 3] == b) return true;
-    return false;
-  };
-
-  std::vector<char> done(tris.size(), 0);
-  bool orientable = true;
-  for (size_t seed = 0; seed < tris.size(); ++seed) {
-    if (done[seed]) continue;
-    done[seed] = 1;
-    std::vector<int> stack{static_cast<int>(seed)};
-    while (!stack.empty()) {
-      const int t = stack.back();
-      stack.pop_back();
-      for (int k = 0; k < 3; ++k) {
-        const int a = tris[t][k], b = tris[t][(k + 1) % 3];
-        const auto& users = across[make_edge(a, b)];
-        if (users.size() != 2) continue;
-        const int u = users[0] == t ? users[1] : users[0];
-        // Agreeing neighbours walk the shared edge in opposite directions.
-        const bool agrees = has_directed(u, b, a);
-        if (done[u]) {
-          if (!agrees) orientable = false;
-          continue;
-        }
-        if (!agrees) std::swap(tris[u][1], tris[u][2]);
-        done[u] = 1;
-        stack.push_back(u);
-      }
-    }
-  }
-  return orientable;
-}
-
-bool boundary_loops(const std::vector<Tri>& tris, std::vector<std::vector<int>>& loops) {
-  std::map<Edge, int> count;
-  for (const Tri& t : tris)
-    for (int k = 0; k < 3; ++k) ++count[make_edge(t[k], t[(k + 1) % 3])];
-  // Directed boundary edges a→b as the triangles walk them.
-  std::map<int, int> next;
-  for (const Tri& t : tris)
-    for (int k = 0; k < 3; ++k) {
-      const int a = t[k], b = t[(k + 1) % 3];
-      if (count[make_edge(a, b)] != 1) continue;
-      if (next.count(a)) return false;   // two boundary edges leave a: not a simple loop
-      next[a] = b;
-    }
-  loops.clear();
-  std::set<int> used;
-  for (const auto& [start, unused] : next) {
-    if (used.count(start)) continue;
-    std::vector<int> loop;
-    int v = start;
-    while (!used.count(v)) {
-      used.insert(v);
-      loop.push_back(v);
-      auto it = next.find(v);
-      if (it == next.end()) return false;
-      v = it->second;
-    }
-    if (v != start) return false;
-    loops.push_back(std::move(loop));
-  }
-  return true;
-}
-
 Neighbourhoods one_rings(int n, const std::vector<Tri>& tris,
                          const std::vector<std::array<int, 2>>& segments) {
   // For each particle, the opposite edges (a→b) of its incident triangles, in triangle order.
@@ -169,7 +69,7 @@ void subdivide(std::vector<Vec3>& x, std::vector<std::vector<Tri>*> surfaces,
                std::vector<std::array<int, 2>>& parents) {
   std::map<Edge, int> midpoint;
   auto mid = [&](int a, int b) {
-    const Edge e = make_edge(a, b);
+    const Edge e = mesh::make_edge(a, b);
     auto it = midpoint.find(e);
     if (it != midpoint.end()) return it->second;
     const int m = static_cast<int>(x.size());

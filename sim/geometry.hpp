@@ -1,5 +1,7 @@
-// Small mesh utilities the compiler needs: clean-up, orientation, boundaries, one-rings.
+// The mesh utilities only the compiler needs: one-rings and midpoint subdivision. The topology
+// (edges, boundaries, orientation, clean-up) is mesh/topology.hpp.
 #pragma once
+#include "mesh/topology.hpp"
 #include "sim/spec.hpp"
 #include <array>
 #include <utility>
@@ -7,23 +9,11 @@
 
 namespace phrenic::sim {
 
-using Tri = std::array<int, 3>;
-using Edge = std::pair<int, int>;   // (smaller, larger) particle index
+using Tri = mesh::Tri;
+using Edge = mesh::Edge;   // (smaller, larger) particle index
 
-// Drops triangles with a repeated particle and repeats of a triangle (the same three particles in
-// any order; the first one seen is kept). Returns how many were dropped.
-int drop_degenerate_and_duplicate(std::vector<Tri>& tris);
-
-// Every edge with the number of triangles using it, sorted by edge.
-std::vector<std::pair<Edge, int>> edge_counts(const std::vector<Tri>& tris);
-
-// Flips triangles so that neighbours across every manifold edge agree (each connected piece
-// keeps the orientation of its first triangle). Returns false if some piece is not orientable.
-bool orient_consistently(std::vector<Tri>& tris);
-
-// Boundary loops (edges used once) as closed cycles of particle indices, following the
-// triangles' orientation. Returns false when the boundary is not a set of simple loops.
-bool boundary_loops(const std::vector<Tri>& tris, std::vector<std::vector<int>>& loops);
+// Kept as a sim name for pipeline/case.cpp; everything else calls mesh::edge_counts.
+using mesh::edge_counts;
 
 // Neighbours of every particle (offset + count into `neighbours`), ordered around the particle
 // as a fan when its incident triangles allow it, then the segment neighbours; n = particle count.

@@ -71,7 +71,7 @@ DomeShape dome_shape(const std::vector<Vec3>& x, const std::vector<std::array<in
 
   // The apexes: the surface's highest points, whole and on each side of the midline plane (a
   // side's highest point is a vertex or where an edge crosses the midline).
-  const auto edges = edge_counts(triangles);
+  const auto edges = mesh::edge_counts(triangles);
   std::set<int> used;
   for (const auto& t : triangles) used.insert(t.begin(), t.end());
   for (int v : used) {

@@ -16,7 +16,6 @@ Key sorted(Tri t) {
   std::sort(t.begin(), t.end());
   return t;
 }
-Edge edge_of(int a, int b) { return a < b ? Edge{a, b} : Edge{b, a}; }
 
 // What the smooth rules need of one level's mesh (all components together).
 struct Smoothing {
@@ -39,13 +38,14 @@ struct Smoothing {
         first.emplace(sorted(t), t);
       }
       for (const auto& e : components[c].segments)
-        if (e[0] != e[1]) segments.insert(edge_of(e[0], e[1]));
+        if (e[0] != e[1]) segments.insert(mesh::make_edge(e[0], e[1]));
     }
     std::vector<Tri> tris;
+    // per edge, the components of its triangles (not mesh::edge_table: refinement's feature test needs them)
     std::map<Edge, std::vector<const std::vector<int>*>> across;
     for (const auto& [key, t] : first) {
       tris.push_back(t);
-      for (int k = 0; k < 3; ++k) across[edge_of(t[k], t[(k + 1) % 3])].push_back(&member[key]);
+      for (int k = 0; k < 3; ++k) across[mesh::make_edge(t[k], t[(k + 1) % 3])].push_back(&member[key]);
     }
     for (const auto& [e, sides] : across)
       if (sides.size() != 2 || *sides[0] != *sides[1]) feature.insert(e);
@@ -55,7 +55,7 @@ struct Smoothing {
       curve[b].push_back(a);
     }
     // smooth particles: a closed fan with no feature edge
-    orient_consistently(tris);
+    mesh::orient_consistently(tris);
     const Neighbourhoods nb = one_rings(int(x.size()), tris, {});
     std::vector<int> incident(x.size(), 0);
     for (const Tri& t : tris)
@@ -110,7 +110,7 @@ struct Smoothing {
 
   // The new particle on edge (a, b).
   Vec3 midpoint(int a, int b) const {
-    if (feature.count(edge_of(a, b))) return along_curve(a, b);
+    if (feature.count(mesh::make_edge(a, b))) return along_curve(a, b);
     const bool sa = !ring[a].empty(), sb = !ring[b].empty();
     if (sa && sb && ring[a].size() == 6 && ring[b].size() == 6) {
       // both regular: the 8-point butterfly

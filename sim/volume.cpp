@@ -12,14 +12,6 @@ Vec3 reference_point(const std::vector<Vec3>& x, const Triangles& tris) {
   return tris.empty() ? sum : Vec3(sum / (3.0 * tris.size()));
 }
 
-double mesh_volume(const std::vector<Vec3>& x, const Triangles& tris, const Vec3& o) {
-  double six_v = 0;
-  for (const auto& t : tris) {
-    six_v += (x[t[0]] - o).dot((x[t[1]] - o).cross(x[t[2]] - o));
-  }
-  return six_v / 6.0;
-}
-
 double plane_capped_volume(const std::vector<Vec3>& x, const Triangles& tris, const Vec3& s,
                            double top) {
   double v = 0;

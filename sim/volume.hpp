@@ -12,10 +12,9 @@ namespace phrenic::sim {
 
 using Triangles = std::vector<std::array<int, 3>>;
 
-// The centroid of the particles the triangles use: the reference point for volumes.
+// The centroid of the triangles' corners: the reference point for volumes (the volume itself is
+// mesh::signed_volume about it).
 Vec3 reference_point(const std::vector<Vec3>& x, const Triangles& tris);
-
-double mesh_volume(const std::vector<Vec3>& x, const Triangles& tris, const Vec3& origin);
 
 // Volume between an open surface and the plane s·x = top, closed by walls parallel to s from
 // the surface's rim: Σ_t (top − s·centroid_t) (s·area_t), exact for flat triangles (the walls

@@ -26,6 +26,8 @@ add_executable(phrenic_tests
   test_measures.cpp
   test_run.cpp
   test_scene_writer.cpp
+  test_register_scene.cpp
+  test_mesh_topology.cpp
 )
 target_link_libraries(phrenic_tests PRIVATE phrenic_pipeline GTest::gtest_main yaml-cpp)
 target_compile_definitions(phrenic_tests PRIVATE

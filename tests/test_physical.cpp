@@ -30,7 +30,7 @@ struct Mesh {
 
 std::vector<int> boundary_of(const std::vector<Tri>& tris) {
   std::set<int> rim;
-  for (const auto& [e, count] : edge_counts(tris))
+  for (const auto& [e, count] : mesh::edge_counts(tris))
     if (count == 1) rim.insert({e.first, e.second});
   return {rim.begin(), rim.end()};
 }
@@ -405,7 +405,7 @@ TEST(Coefficients, MassesAndFibreAreasAddUpToTheSurface) {
   for (double a : barycentric_areas(disc.x, disc.tris)) area += a;
   const std::vector<std::array<int, 2>> all_edges = [&] {
     std::vector<std::array<int, 2>> e;
-    for (const auto& [edge, count] : edge_counts(disc.tris)) e.push_back({edge.first, edge.second});
+    for (const auto& [edge, count] : mesh::edge_counts(disc.tris)) e.push_back({edge.first, edge.second});
     return e;
   }();
   double fibre = 0;

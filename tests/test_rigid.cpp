@@ -17,6 +17,7 @@
 #include <Eigen/Geometry>
 
 #include "io/surface.hpp"
+#include "mesh/topology.hpp"
 #include "registration/distance.hpp"
 #include "registration/rigid.hpp"
 #include "registration/transform.hpp"
@@ -351,7 +352,7 @@ TEST(Rigid, VertexNormalsAreAreaWeighted) {
   io::Surface s;
   s.vertices = {{0, 0, 0}, {2, 0, 0}, {0, 2, 0}, {0, 0, 1}, {0, 1, 0}, {9, 9, 9}, {5, 5, 5}, {6, 6, 6}, {7, 7, 7}};
   s.triangles = {{0, 1, 2}, {0, 4, 3}, {6, 7, 8}};
-  const std::vector<V3> n = vertex_normals(s);
+  const std::vector<V3> n = mesh::vertex_normals(s.vertices, s.triangles);
   ASSERT_EQ(n.size(), s.vertices.size());
   EXPECT_LT((n[0] - V3(0.5, 0, 2).normalized()).norm(), 1e-15);   // cross products 4 ẑ and 1 x̂
   EXPECT_LT((n[1] - V3::UnitZ()).norm(), 1e-15);
@@ -362,7 +363,7 @@ TEST(Rigid, VertexNormalsAreAreaWeighted) {
 
 TEST(Rigid, VertexNormalsOfTheBlobPointOutward) {
   const io::Surface s = blob(3);
-  const std::vector<V3> n = vertex_normals(s);
+  const std::vector<V3> n = mesh::vertex_normals(s.vertices, s.triangles);
   for (std::size_t v = 0; v < s.vertices.size(); ++v) {
     EXPECT_NEAR(n[v].norm(), 1, 1e-12);
     EXPECT_GT(n[v].dot(s.vertices[v].normalized()), 0.5) << v;

@@ -50,6 +50,30 @@ std::vector<std::string> stages_that_ran(const json& report) {
   return ran;
 }
 
+// report.html loaded from disk in headless Chromium with the network off (a proxy that does not
+// exist, and the page's own Content-Security-Policy): no console error, every chart in `charts`,
+// the three pictures and the 3D view drawn and not blank (the page's self-check).
+void expect_report_draws(const std::string& html, const fs::path& dir, const std::vector<std::string>& charts) {
+  const std::string dom = (dir / "dom.html").string();
+  const std::string chromium =
+      "chromium --headless --no-sandbox --disable-gpu --use-angle=swiftshader --enable-unsafe-swiftshader --disable-quic "
+      "--no-first-run --disable-background-networking --disable-component-update --disable-sync --proxy-server=127.0.0.1:9 "
+      "--user-data-dir=" + (dir / "chromium").string() + " --virtual-time-budget=20000 --dump-dom file://" + html + " > " + dom +
+      " 2> " + (dir / "chromium.log").string();
+  ASSERT_EQ(std::system(chromium.c_str()), 0) << "chromium (Debian's, tools/install-deps.sh) must be installed";
+  const std::string page = test::read_file(dom);
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(page, m, std::regex("<pre id=\"selfcheck\">([^<]*)</pre>"))) << page.substr(0, 2000);
+  const json checks = json::parse(m[1].str());
+  EXPECT_TRUE(checks["done"].get<bool>());
+  EXPECT_TRUE(checks["errors"].empty()) << checks["errors"];
+  EXPECT_EQ(checks["charts"].size(), charts.size()) << checks["charts"];
+  for (const auto& chart : charts) EXPECT_EQ(checks["charts"][chart], true) << chart;
+  ASSERT_EQ(checks["pictures"].size(), 3u);
+  for (const auto& [id, ok] : checks["pictures"].items()) EXPECT_TRUE(ok.get<bool>()) << id;
+  EXPECT_EQ(checks["view3d"], true);
+}
+
 }  // namespace
 
 // ---- the case file: refused before any stage runs, with file:line --------------------------------
@@ -90,6 +114,7 @@ TEST(CaseFile, AxesThatDoNotMatchTheSurfaceAreRefused) {
     const Refused r = run_refused(std::regex_replace(kMinimal, std::regex("axes: LSA"), std::string("axes: ") + code), code);
     EXPECT_EQ(r.status, 2) << code;
     EXPECT_NE(r.err.find("the axes code does not match this surface"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("case.yaml:4: patient.axes: "), std::string::npos) << r.err;
     EXPECT_FALSE(r.stage_ran);
   }
 }
@@ -155,6 +180,10 @@ TEST(RunCase, TheTwinRecoversItsTensionAndItsReportIsCompareAndThreadFree) {
   const json direct = json::parse(c.out);
   for (const char* k : {"predicted_to_reference", "reference_to_predicted", "hausdorff", "surface_dice", "sampling", "surfaces"})
     EXPECT_EQ(report["comparison"][k], direct[k]) << k;
+
+  // its report draws, the distance histogram too; it says the case is synthetic
+  expect_report_draws((dir / "out1" / "report.html").string(), dir, {"chart-inspiration", "chart-histogram", "chart-accuracy"});
+  EXPECT_NE(test::read_file((dir / "out1" / "report.html").string()).find("Synthetic case."), std::string::npos);
 }
 
 // ---- the authors' case: the cache, and the report in a browser --------------------------------------
@@ -212,24 +241,7 @@ TEST(RunCase, TheCacheRedoesOnlyWhatAChangedTraceTouches) {
   EXPECT_NE(html.find("paper, model"), std::string::npos);
 
   // report.html in headless Chromium, offline: no console error; every chart, picture and the 3D view drawn
-  const std::string dom = (dir / "dom.html").string();
-  const std::string chromium =
-      "chromium --headless --no-sandbox --disable-gpu --use-angle=swiftshader --enable-unsafe-swiftshader --disable-quic "
-      "--no-first-run --disable-background-networking --disable-component-update --disable-sync --proxy-server=127.0.0.1:9 "
-      "--user-data-dir=" + (dir / "chromium").string() + " --virtual-time-budget=20000 --dump-dom file://" + out + "/report.html > " + dom +
-      " 2> " + (dir / "chromium.log").string();
-  ASSERT_EQ(std::system(chromium.c_str()), 0) << "chromium (Debian's, tools/install-deps.sh) must be installed";
-  const std::string page = test::read_file(dom);
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(page, m, std::regex("<pre id=\"selfcheck\">([^<]*)</pre>"))) << page.substr(0, 2000);
-  const json checks = json::parse(m[1].str());
-  EXPECT_TRUE(checks["done"].get<bool>());
-  EXPECT_TRUE(checks["errors"].empty()) << checks["errors"];
-  for (const char* chart : {"chart-inspiration", "chart-trace", "chart-apex", "chart-accuracy"})
-    EXPECT_EQ(checks["charts"][chart], true) << chart;
-  ASSERT_EQ(checks["pictures"].size(), 3u);
-  for (const auto& [id, ok] : checks["pictures"].items()) EXPECT_TRUE(ok.get<bool>()) << id;
-  EXPECT_EQ(checks["view3d"], true);
-  // nothing is fetched: no http(s) address in the page's own markup outside the inlined libraries' comments
+  expect_report_draws(out + "/report.html", dir, {"chart-inspiration", "chart-trace", "chart-apex", "chart-accuracy"});
+  // the page forbids every fetch (its Content-Security-Policy)
   EXPECT_NE(html.find("default-src 'none'"), std::string::npos);
 }

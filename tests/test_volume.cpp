@@ -1,6 +1,6 @@
-// Volumes of closed meshes, their gradients, the exact projection onto a target volume and the
-// cubic solver behind it (sim/volume.hpp), checked against analytic answers, independent oracles
-// and finite differences.
+// Volumes of closed meshes (mesh::signed_volume), their gradients, the exact projection onto a
+// target volume and the cubic solver behind it (sim/volume.hpp), checked against analytic answers,
+// independent oracles and finite differences.
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -38,12 +38,12 @@ double oracle_volume(const std::vector<Vec3>& x, const Triangles& tris) {
 }
 
 double volume_about_centroid(const std::vector<Vec3>& x, const Triangles& tris) {
-  return mesh_volume(x, tris, reference_point(x, tris));
+  return mesh::signed_volume(x, tris, reference_point(x, tris));
 }
 
 // Flips every triangle when the mesh encloses a negative volume (inward orientation).
 void orient_outward(Mesh& m) {
-  ASSERT_TRUE(orient_consistently(m.tris));
+  ASSERT_TRUE(mesh::orient_consistently(m.tris));
   if (oracle_volume(m.x, m.tris) < 0)
     for (auto& t : m.tris) std::swap(t[1], t[2]);
 }
@@ -129,14 +129,14 @@ Mesh pml_icosahedron() {
 }
 
 // ---------------------------------------------------------------------------------------------
-// mesh_volume
+// mesh::signed_volume
 
 TEST(VolumeMesh, UnitIcosahedronIsAnalytic) {
   // Edge 2, coordinates exact up to the rounding of φ: V = 5/12 (3 + √5) · 2³ to round-off.
   const Mesh m = unit_icosahedron();
   const double analytic = 5.0 / 12 * (3 + std::sqrt(5.0)) * 8;
   EXPECT_NEAR(volume_about_centroid(m.x, m.tris), analytic, 1e-14 * analytic);
-  EXPECT_NEAR(mesh_volume(m.x, m.tris, Vec3::Zero()), analytic, 1e-14 * analytic);
+  EXPECT_NEAR(mesh::signed_volume(m.x, m.tris, Vec3::Zero()), analytic, 1e-14 * analytic);
 }
 
 TEST(VolumeMesh, PmlIcosahedronMatchesAnalyticWithinCoordinateRounding) {
@@ -144,7 +144,7 @@ TEST(VolumeMesh, PmlIcosahedronMatchesAnalyticWithinCoordinateRounding) {
   ASSERT_EQ(m.x.size(), 12u);
   ASSERT_EQ(m.tris.size(), 20u);
   // The mesh is closed: each of its 30 edges is used by exactly two triangles.
-  const auto edges = edge_counts(m.tris);
+  const auto edges = mesh::edge_counts(m.tris);
   ASSERT_EQ(edges.size(), 30u);
   for (const auto& [e, count] : edges) EXPECT_EQ(count, 2) << e.first << "-" << e.second;
   orient_outward(m);
@@ -216,11 +216,11 @@ TEST(VolumeMesh, IndependentOfTheReferencePoint) {
   // Near points (the centroid, a vertex, the file's origin ~100 mm away, a point outside):
   // the closed-surface volume does not depend on o, to round-off.
   for (const Vec3& o : {Vec3(m.x[3]), Vec3(0, 0, 0), Vec3(80, -40, 200), Vec3(0, 99, 0)})
-    EXPECT_NEAR(mesh_volume(m.x, m.tris, o), v, 1e-12 * std::abs(v)) << o.transpose();
+    EXPECT_NEAR(mesh::signed_volume(m.x, m.tris, o), v, 1e-12 * std::abs(v)) << o.transpose();
   // Far away (1e4 mm): each triple product is ~|o|/size ≈ 200 times larger than the volume it
   // contributes, so some digits are lost but the answer is still the same to ~1e-10.
   const Vec3 far(1e4, -7e3, 5e3);
-  EXPECT_NEAR(mesh_volume(m.x, m.tris, far), v, 1e-9 * std::abs(v));
+  EXPECT_NEAR(mesh::signed_volume(m.x, m.tris, far), v, 1e-9 * std::abs(v));
   // Translating the mesh far away and using reference_point keeps every digit.
   std::vector<Vec3> moved = m.x;
   for (auto& p : moved) p += far;
@@ -286,7 +286,7 @@ TEST(VolumePlaneCapped, EqualsTheClosedSolidVolume) {
 
   Mesh closed = m;
   std::vector<std::vector<int>> loops;
-  ASSERT_TRUE(boundary_loops(m.tris, loops));
+  ASSERT_TRUE(mesh::boundary_loops(m.tris, loops));
   ASSERT_EQ(loops.size(), 1u);
   const auto& loop = loops[0];
   std::vector<int> upper;
@@ -304,8 +304,8 @@ TEST(VolumePlaneCapped, EqualsTheClosedSolidVolume) {
     closed.tris.push_back({loop[j], upper[i], upper[j]});
     closed.tris.push_back({upper[j], upper[i], centre});
   }
-  ASSERT_TRUE(orient_consistently(closed.tris));
-  for (const auto& [e, count] : edge_counts(closed.tris)) ASSERT_EQ(count, 2);
+  ASSERT_TRUE(mesh::orient_consistently(closed.tris));
+  for (const auto& [e, count] : mesh::edge_counts(closed.tris)) ASSERT_EQ(count, 2);
   const double oracle = std::abs(oracle_volume(closed.x, closed.tris));
   EXPECT_GT(capped, 0);   // surface normals along +s: the volume above it counts positive
   EXPECT_NEAR(capped, oracle, 1e-12 * oracle);
@@ -336,7 +336,7 @@ TEST(VolumeGradient, MatchesCentralDifferences) {
     std::vector<Vec3> g(m->x.size(), Vec3::Zero());
     volume_gradient(m->x, m->tris, o, g);
     const auto fd = test::central_differences(
-        [&](const std::vector<Vec3>& x) { return mesh_volume(x, m->tris, o); }, m->x, 0.5);
+        [&](const std::vector<Vec3>& x) { return mesh::signed_volume(x, m->tris, o); }, m->x, 0.5);
     EXPECT_LT(max_difference(g, fd), 1e-9 * max_norm(g));
     // The gradient of a closed surface's volume sums to zero (translation invariance) and
     // Σ x·∇V = 3V about the origin (V is homogeneous of degree 3).
@@ -346,7 +346,7 @@ TEST(VolumeGradient, MatchesCentralDifferences) {
       sum += g[i];
       euler += (m->x[i] - o).dot(g[i]);
     }
-    const double v = mesh_volume(m->x, m->tris, o);
+    const double v = mesh::signed_volume(m->x, m->tris, o);
     EXPECT_LT(sum.norm(), 1e-12 * max_norm(g) * g.size());
     EXPECT_NEAR(euler, 3 * v, 1e-12 * v);
   }
@@ -405,7 +405,7 @@ TEST(VolumeCubic, CoefficientsMatchVolumesAlongTheDirection) {
     const Vec3 o = reference_point(m->x, m->tris);
     const auto c = volume_cubic(m->x, g, m->tris, o);
     // c0 is the volume, c1 the directional derivative ∇V·g.
-    const double v0 = mesh_volume(m->x, m->tris, o);
+    const double v0 = mesh::signed_volume(m->x, m->tris, o);
     EXPECT_NEAR(c[0], v0, 1e-13 * std::abs(v0));
     std::vector<Vec3> grad(m->x.size(), Vec3::Zero());
     volume_gradient(m->x, m->tris, o, grad);
@@ -419,7 +419,7 @@ TEST(VolumeCubic, CoefficientsMatchVolumesAlongTheDirection) {
     for (double lambda : {-1.5, -0.6, -0.1, 0.35, 1.0, 2.2}) {
       std::vector<Vec3> y = m->x;
       for (size_t i = 0; i < y.size(); ++i) y[i] += lambda * g[i];
-      const double direct = mesh_volume(y, m->tris, o);
+      const double direct = mesh::signed_volume(y, m->tris, o);
       const double poly = ((c[3] * lambda + c[2]) * lambda + c[1]) * lambda + c[0];
       const double scale = std::abs(c[0]) + std::abs(c[1] * lambda) + std::abs(c[2] * lambda * lambda) +
                            std::abs(c[3] * lambda * lambda * lambda);
@@ -431,7 +431,7 @@ TEST(VolumeCubic, CoefficientsMatchVolumesAlongTheDirection) {
     auto at = [&](double lambda) {
       std::vector<Vec3> y = m->x;
       for (size_t i = 0; i < y.size(); ++i) y[i] += lambda * g[i];
-      return mesh_volume(y, m->tris, o);
+      return mesh::signed_volume(y, m->tris, o);
     };
     const double vm = at(-1), v00 = at(0), vp = at(1), v2 = at(2);
     const double scale = std::abs(vm) + std::abs(v00) + std::abs(vp) + std::abs(v2);
