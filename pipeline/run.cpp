@@ -7,6 +7,9 @@
 #include <functional>
 #include <iostream>
 #include <sstream>
+#include <cerrno>
+#include <csignal>
+#include <cstdlib>
 #include <unistd.h>
 
 #include "io/errors.hpp"
@@ -45,7 +48,19 @@ json read_json(const fs::path& path) {
 // The stages of one run, each in its own folder of DIR, taken from the cache when its key matches.
 class Stages {
  public:
-  Stages(fs::path out, bool quiet) : out_(std::move(out)), quiet_(quiet) {}
+  // Removes the hidden folders of earlier runs that were killed (their process is gone).
+  Stages(fs::path out, bool quiet) : out_(std::move(out)), quiet_(quiet) {
+    for (const auto& entry : fs::directory_iterator(out_)) {
+      const std::string name = entry.path().filename().string();
+      const auto at = name.rfind(".partial-");
+      if (name.empty() || name[0] != '.' || at == std::string::npos || !entry.is_directory()) continue;
+      const long pid = std::strtol(name.c_str() + at + 9, nullptr, 10);
+      if (pid > 0 && pid != ::getpid() && ::kill(pid_t(pid), 0) != 0 && errno == ESRCH) {
+        fs::remove_all(entry.path());
+        if (!quiet_) std::cerr << "run: removed " << entry.path().string() << ", left by a run that was stopped\n";
+      }
+    }
+  }
 
   // The stage's result: stage.json's when out/name holds one with this key, otherwise what
   // body(folder) returns, body writing its files into folder (a hidden sibling of out/name that

@@ -208,13 +208,18 @@ TEST(RunCase, TheCacheRedoesOnlyWhatAChangedTraceTouches) {
   EXPECT_EQ(stages_that_ran(a), (std::vector<std::string>{"check", "register", "fit", "simulate", "accuracy", "predict"}));
   const std::string html = test::read_file(out + "/report.html");
 
-  // the same case again: everything from the cache, the same report
+  // the same case again: everything from the cache, the same report; a killed run's hidden
+  // folder (its process gone) is removed
+  const fs::path killed = dir / "out" / ".predict.partial-4194302";
+  fs::create_directories(killed);
+  test::write_file((killed / "summary.json").string(), "{}");
   const test::CliRun again = test::run_cli("run " + path + " --out " + out, dir);
   ASSERT_EQ(again.status, 0) << again.err;
   const json b = read_json(dir / "out" / "report.json");
   EXPECT_TRUE(stages_that_ran(b).empty());
   EXPECT_EQ(without_times(a), without_times(b));
   EXPECT_NE(again.err.find("run: predict: cached (inputs unchanged)"), std::string::npos) << again.err;
+  EXPECT_FALSE(fs::exists(killed));
 
   // the trace changes (its first 100 rows dropped): only the prediction runs again
   std::string shorter = original;
