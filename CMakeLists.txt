@@ -21,6 +21,14 @@ find_package(assimp REQUIRED)
 find_package(CGAL REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(OpenSSL REQUIRED)
+# Debian's libnifti2-dev: its NIFTIConfig.cmake names /usr/lib/libznz.so.3.0.0, which the package
+# installs under the multiarch folder instead, so the library is found by hand.
+find_path(NIFTI_INCLUDE_DIR nifti2_io.h PATH_SUFFIXES nifti REQUIRED)
+find_library(NIFTI2_LIBRARY nifti2 REQUIRED)
+find_library(NIFTI_ZNZ_LIBRARY znz REQUIRED)
+add_library(phrenic_nifti2 INTERFACE)
+target_include_directories(phrenic_nifti2 SYSTEM INTERFACE ${NIFTI_INCLUDE_DIR})
+target_link_libraries(phrenic_nifti2 INTERFACE ${NIFTI2_LIBRARY} ${NIFTI_ZNZ_LIBRARY})
 
 # One library per top-level folder: mesh (triangle-list topology, shared by the next three), io
 # (files), registration (distance queries, alignment and elastic matching), sim (the discrete

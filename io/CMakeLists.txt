@@ -1,4 +1,5 @@
 add_library(phrenic_io
+  label_image.cpp
   pml.cpp
   lml.cpp
   vtk.cpp
@@ -20,4 +21,4 @@ add_library(phrenic_io
   repair_cgal.cpp
 )
 target_include_directories(phrenic_io PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(phrenic_io PUBLIC phrenic_mesh Eigen3::Eigen PRIVATE pugixml assimp::assimp CGAL::CGAL)
+target_link_libraries(phrenic_io PUBLIC phrenic_mesh Eigen3::Eigen PRIVATE pugixml assimp::assimp CGAL::CGAL phrenic_nifti2)

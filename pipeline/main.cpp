@@ -12,6 +12,7 @@
 #include <tuple>
 
 #include "io/errors.hpp"
+#include "io/label_image.hpp"
 #include "io/lml.hpp"
 #include "io/pml.hpp"
 #include "io/surface_io.hpp"
@@ -88,6 +89,42 @@ int run_simulate(const std::string& scene_path, const std::string& loads, const 
     }
     if (!out_dir.empty()) std::cerr << "simulate: wrote " << out_dir << "/summary.json\n";
   }
+  return 0;
+}
+
+// A label image: its grid, its frame, its labels with their volumes.
+int run_check_labels(const std::string& path, bool json, const std::vector<int>& wanted) {
+  const io::LabelImage image = io::read_nifti_labels(path);
+  const auto counts = io::label_counts(image);
+  std::string present;
+  for (const auto& [label, n] : counts) present += (present.empty() ? "" : ", ") + std::to_string(label);
+  for (int label : wanted)
+    if (!counts.count(label)) throw io::InputError(path + ": --label " + std::to_string(label) + ": absent from the image (labels present: " + present + ")");
+  nlohmann::json labels = nlohmann::json::object();
+  for (const auto& [label, n] : counts)
+    if (wanted.empty() || std::find(wanted.begin(), wanted.end(), label) != wanted.end())
+      labels[std::to_string(label)] = {{"voxels", n}, {"volume_ml", double(n) * image.voxel_volume_mm3() / 1000}};
+  nlohmann::json transform = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r) transform.push_back({image.voxel_to_world(r, 0), image.voxel_to_world(r, 1), image.voxel_to_world(r, 2), image.voxel_to_world(r, 3)});
+  const nlohmann::json j = {{"file", path},
+                            {"format", "nifti"},
+                            {"size", image.size},
+                            {"spacing_mm", {image.spacing.x(), image.spacing.y(), image.spacing.z()}},
+                            {"frame", image.frame},
+                            {"transform_source", image.transform},
+                            {"voxel_to_world", transform},
+                            {"labels", labels},
+                            {"notes", image.notes}};
+  if (json) {
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  std::cout << path << ": NIfTI label image, " << image.size[0] << " x " << image.size[1] << " x " << image.size[2] << " voxels of "
+            << image.spacing.x() << " x " << image.spacing.y() << " x " << image.spacing.z() << " mm, " << image.frame << " frame from its "
+            << image.transform << "\n";
+  for (const auto& [label, v] : labels.items())
+    std::cout << "  label " << label << ": " << v["voxels"].get<std::int64_t>() << " voxels, " << v["volume_ml"].get<double>() << " ml\n";
+  for (const auto& n : image.notes) std::cout << "  note: " << n << "\n";
   return 0;
 }
 
@@ -318,10 +355,13 @@ int main(int argc, char** argv) {
 
   std::string mesh;
   bool json = false, no_self = false;
-  CLI::App* check = app.add_subcommand("check", "Read and validate a surface (STL, OBJ, PLY, OFF, glTF, VTK, VTP, PML)");
-  check->add_option("MESH", mesh, "the surface file")->required();
+  CLI::App* check = app.add_subcommand("check", "Read and validate a surface (STL, OBJ, PLY, OFF, glTF, VTK, VTP, PML), or report a label image (NIfTI)");
+  check->add_option("MESH", mesh, "the surface file, or a label image (.nii, .nii.gz)")->required();
   check->add_flag("--json", json, "print the report as JSON");
   check->add_flag("--no-self-intersections", no_self, "skip the self-intersection test (the slowest)");
+  std::vector<int> check_labels;
+  check->add_option("--label", check_labels, "a label image (.nii, .nii.gz): the labels to report (default: every one); an absent one is an error")
+      ->delimiter(',');
 
   std::string in, out;
   std::vector<std::string> repairs;
@@ -434,7 +474,11 @@ int main(int argc, char** argv) {
                                                     : pipeline::ErrorEstimate::TimeStep;
       return run_simulate(scene, loads, out_dir, no_frames, quiet, estimate);
     }
-    if (*check) return run_check(mesh, json, no_self);
+    if (*check) {
+      if (io::is_nifti_path(mesh)) return run_check_labels(mesh, json, check_labels);
+      if (!check_labels.empty()) throw io::InputError("--label: only for a label image (.nii, .nii.gz)");
+      return run_check(mesh, json, no_self);
+    }
     if (*convert) return run_convert(in, out, repairs, superior, quiet);
     if (*distance) return run_distance(surface_path, points_path, distance_out, threads);
     if (*compare) return run_compare(predicted_path, reference_path, compare_out, compare_options, quiet);

@@ -27,9 +27,10 @@ add_executable(phrenic_tests
   test_run.cpp
   test_scene_writer.cpp
   test_register_scene.cpp
+  test_label_image.cpp
   test_mesh_topology.cpp
 )
-target_link_libraries(phrenic_tests PRIVATE phrenic_pipeline GTest::gtest_main yaml-cpp)
+target_link_libraries(phrenic_tests PRIVATE phrenic_pipeline GTest::gtest_main yaml-cpp phrenic_nifti2)
 target_compile_definitions(phrenic_tests PRIVATE
   PHRENIC_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data"
   PHRENIC_SAMPLES="${PROJECT_SOURCE_DIR}/samples"
