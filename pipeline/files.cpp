@@ -2,7 +2,10 @@
 
 #include "io/atomic_write.hpp"
 
+#include <cerrno>
+#include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -46,8 +49,27 @@ std::string sha256_text(const std::string& text) {
 
 void write_file_atomically(const std::string& path, const std::string& text) { io::write_atomically(path, text); }
 
+std::vector<std::filesystem::path> remove_stale_partials(const std::filesystem::path& folder) {
+  std::vector<std::filesystem::path> removed;
+  std::error_code error;
+  for (const auto& entry : std::filesystem::directory_iterator(folder, error)) {
+    const std::string name = entry.path().filename().string();
+    if (name.empty() || name[0] != '.' || name.find(".partial-") == std::string::npos || !entry.is_directory()) continue;
+    const auto dash = name.find_last_of('-');
+    char* end = nullptr;
+    const long pid = std::strtol(name.c_str() + dash + 1, &end, 10);
+    if (*end != '\0' || pid <= 0 || pid == ::getpid()) continue;
+    if (::kill(pid_t(pid), 0) != 0 && errno == ESRCH) {
+      std::filesystem::remove_all(entry.path(), error);
+      removed.push_back(entry.path());
+    }
+  }
+  return removed;
+}
+
 StagingFolder::StagingFolder(const std::filesystem::path& out_dir) : out_(out_dir) {
   std::filesystem::create_directories(out_);
+  remove_stale_partials(out_);
   hidden_.path = out_ / (".partial-" + std::to_string(::getpid()));
   std::filesystem::remove_all(hidden_.path);
   std::filesystem::create_directories(hidden_.path);

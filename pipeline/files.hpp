@@ -16,6 +16,11 @@ std::string sha256_text(const std::string& text);
 // path when it cannot, leaving no temporary behind (io::write_atomically, the one copy).
 void write_file_atomically(const std::string& path, const std::string& text);
 
+// Removes the hidden output folders (".partial-PID", ".NAME.partial-PID", ".partial-NAME-PID") in
+// `folder` that a run left when it was killed: those whose process PID no longer exists. Returns
+// the paths removed.
+std::vector<std::filesystem::path> remove_stale_partials(const std::filesystem::path& folder);
+
 // A folder (a stage's hidden output folder) removed with everything in it when the guard goes
 // out of scope, by return or by exception; an empty path removes nothing.
 struct RemovedFolder {

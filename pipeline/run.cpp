@@ -7,9 +7,6 @@
 #include <functional>
 #include <iostream>
 #include <sstream>
-#include <cerrno>
-#include <csignal>
-#include <cstdlib>
 #include <unistd.h>
 
 #include "io/errors.hpp"
@@ -50,16 +47,8 @@ class Stages {
  public:
   // Removes the hidden folders of earlier runs that were killed (their process is gone).
   Stages(fs::path out, bool quiet) : out_(std::move(out)), quiet_(quiet) {
-    for (const auto& entry : fs::directory_iterator(out_)) {
-      const std::string name = entry.path().filename().string();
-      const auto at = name.rfind(".partial-");
-      if (name.empty() || name[0] != '.' || at == std::string::npos || !entry.is_directory()) continue;
-      const long pid = std::strtol(name.c_str() + at + 9, nullptr, 10);
-      if (pid > 0 && pid != ::getpid() && ::kill(pid_t(pid), 0) != 0 && errno == ESRCH) {
-        fs::remove_all(entry.path());
-        if (!quiet_) std::cerr << "run: removed " << entry.path().string() << ", left by a run that was stopped\n";
-      }
-    }
+    for (const auto& p : remove_stale_partials(out_))
+      if (!quiet_) std::cerr << "run: removed " << p.string() << ", left by a run that was stopped\n";
   }
 
   // The stage's result: stage.json's when out/name holds one with this key, otherwise what

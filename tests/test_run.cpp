@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <regex>
+#include <unistd.h>
 
 #include "test_util.hpp"
 
@@ -249,4 +250,21 @@ TEST(RunCase, TheCacheRedoesOnlyWhatAChangedTraceTouches) {
   expect_report_draws(out + "/report.html", dir, {"chart-inspiration", "chart-trace", "chart-apex", "chart-accuracy"});
   // the page forbids every fetch (its Content-Security-Policy)
   EXPECT_NE(html.find("default-src 'none'"), std::string::npos);
+}
+
+// Any command's hidden output folder that a killed run left (its process gone) is removed by the
+// next run into the same folder; one whose process lives is left alone.
+TEST(Outputs, AKilledRunsHiddenFolderIsRemovedByTheNext) {
+  const fs::path dir = test::make_temp_dir("outputs-killed");
+  const fs::path out = dir / "out";
+  const fs::path dead = out / ".partial-4194301", alive = out / (".partial-" + std::to_string(::getppid()));
+  for (const auto& p : {dead, alive}) {
+    fs::create_directories(p);
+    test::write_file((p / "summary.json").string(), "{}");
+  }
+  const test::CliRun r = test::run_cli("simulate " PHRENIC_SAMPLES "/trunk-paper.yaml --no-frames --quiet --out " + out.string(), dir);
+  ASSERT_EQ(r.status, 0) << r.err;
+  EXPECT_FALSE(fs::exists(dead));
+  EXPECT_TRUE(fs::exists(alive));
+  EXPECT_TRUE(fs::exists(out / "summary.json"));
 }
