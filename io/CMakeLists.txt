@@ -1,5 +1,6 @@
 add_library(phrenic_io
   label_image.cpp
+  label_surface_cgal.cpp
   pml.cpp
   lml.cpp
   vtk.cpp

@@ -13,6 +13,7 @@
 
 #include "io/errors.hpp"
 #include "io/label_image.hpp"
+#include "io/label_surface.hpp"
 #include "io/lml.hpp"
 #include "io/pml.hpp"
 #include "io/surface_io.hpp"
@@ -147,6 +148,23 @@ int run_check(const std::string& path, bool json, bool no_self_intersections) {
   for (const auto& n : read.notes) std::cout << "  note: " << n << "\n";
   for (const auto& w : report.warnings) std::cout << "  warning: " << w << "\n";
   for (const auto& p : report.problems) std::cout << "  problem: " << p << "\n";
+  return 0;
+}
+
+// A label image to its labels' surface (io/label_surface.hpp), in the image's RAS frame.
+int run_convert_labels(const std::string& in, const std::string& out, const std::vector<int>& labels, io::LabelSurfaceOptions options,
+                       bool quiet) {
+  const auto start = std::chrono::steady_clock::now();
+  const io::LabelImage image = io::read_nifti_labels(in);
+  const auto counts = io::label_counts(image);
+  for (int label : labels)
+    if (!counts.count(label)) throw io::InputError(in + ": --label " + std::to_string(label) + ": absent from the image");
+  options.labels = labels;
+  const io::Surface surface = io::label_surface(image, options);
+  io::write_surface(out, surface);
+  if (!quiet)
+    std::cerr << "convert: wrote " << out << " (" << surface.vertices.size() << " vertices, " << surface.triangles.size()
+              << " triangles, RAS frame, " << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s)\n";
   return 0;
 }
 
@@ -366,12 +384,19 @@ int main(int argc, char** argv) {
   std::string in, out;
   std::vector<std::string> repairs;
   std::vector<double> superior;
-  CLI::App* convert = app.add_subcommand("convert", "Convert a surface between formats, optionally repaired; PML/LML to canonical form");
+  CLI::App* convert = app.add_subcommand("convert", "Convert a surface between formats, optionally repaired; PML/LML to canonical form; a label image (NIfTI) to its surface");
   convert->add_option("IN", in, "input file")->required();
   convert->add_option("OUT", out, "output file (.vtp .stl .ply .obj .vtk .pml)")->required();
   convert->add_option("--repair", repairs,
                       "weld[=TOL_MM], drop-degenerate, orient, keep-largest[=N], fill-holes[=MAX_EDGES], scale=FACTOR, thoracic-face");
   convert->add_option("--superior", superior, "superior axis for thoracic-face (default 0 0 1)")->expected(3);
+  std::vector<int> convert_labels;
+  io::LabelSurfaceOptions label_surface;
+  convert->add_option("--facet-size", label_surface.facet_size_mm, "a label image's surface: Mesh_3's facet size, mm (default 1.5 x the smallest spacing)");
+  convert->add_option("--facet-distance", label_surface.facet_distance_mm, "a label image's surface: Mesh_3's facet distance, mm (default 0.1 x the smallest spacing)");
+  convert->add_option("--smoothing", label_surface.smoothing_mm, "a label image's surface: the Gaussian's sigma on the labels, mm (default 0.5 x the smallest spacing)");
+  convert->add_option("--label", convert_labels, "a label image (.nii, .nii.gz) in: the labels whose surface is written (default: every label but 0)")
+      ->delimiter(',');
   convert->add_flag("--quiet", quiet, "no report on stderr");
 
   std::string surface_path, points_path, distance_out;
@@ -479,7 +504,14 @@ int main(int argc, char** argv) {
       if (!check_labels.empty()) throw io::InputError("--label: only for a label image (.nii, .nii.gz)");
       return run_check(mesh, json, no_self);
     }
-    if (*convert) return run_convert(in, out, repairs, superior, quiet);
+    if (*convert) {
+      if (io::is_nifti_path(in)) {
+        if (!repairs.empty()) throw io::InputError("--repair: a label image's surface is made closed and oriented; repair it in a second convert");
+        return run_convert_labels(in, out, convert_labels, label_surface, quiet);
+      }
+      if (!convert_labels.empty()) throw io::InputError("--label: only for a label image (.nii, .nii.gz)");
+      return run_convert(in, out, repairs, superior, quiet);
+    }
     if (*distance) return run_distance(surface_path, points_path, distance_out, threads);
     if (*compare) return run_compare(predicted_path, reference_path, compare_out, compare_options, quiet);
     if (*registration) return run_register(reg);

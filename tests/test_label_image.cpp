@@ -5,12 +5,17 @@
 #include <nifti2_io.h>
 
 #include <Eigen/Geometry>
+#include <chrono>
 #include <filesystem>
+#include <iostream>
+#include <sstream>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "io/errors.hpp"
 #include "io/label_image.hpp"
+#include "io/label_surface.hpp"
+#include "mesh/topology.hpp"
 #include "test_util.hpp"
 
 namespace fs = std::filesystem;
@@ -174,4 +179,65 @@ TEST(LabelImage, TheRealLungMaskHasItsVolume) {
   const auto counts = io::label_counts(im);
   ASSERT_TRUE(counts.count(1));
   EXPECT_NEAR(double(counts.at(1)) * im.voxel_volume_mm3() / 1e6, 3.85, 0.005);
+}
+
+// ---- surfaces from labels -------------------------------------------------------------------------
+
+namespace {
+
+// A ball of radius r (mm) about c rasterised (voxel centres inside are 1) on a grid with spacing h
+// and a rotated, shifted frame.
+io::LabelImage rasterised_ball(const Eigen::Vector3d& h, double r, const Eigen::Matrix4d& frame) {
+  io::LabelImage im;
+  im.path = "ball";
+  for (int a = 0; a < 3; ++a) im.size[a] = std::int64_t(std::ceil((2 * r + 8) / h[a]));
+  im.spacing = h;
+  im.voxel_to_world = frame;
+  im.voxel_to_world.topLeftCorner<3, 3>() = frame.topLeftCorner<3, 3>() * h.asDiagonal();
+  im.labels.assign(std::size_t(im.size[0] * im.size[1] * im.size[2]), 0);
+  const Eigen::Vector3d centre = 0.5 * Eigen::Vector3d(double(im.size[0] - 1) * h[0], double(im.size[1] - 1) * h[1], double(im.size[2] - 1) * h[2]) +
+                                 Eigen::Vector3d(0.31, -0.17, 0.23);
+  for (std::int64_t k = 0; k < im.size[2]; ++k)
+    for (std::int64_t j = 0; j < im.size[1]; ++j)
+      for (std::int64_t i = 0; i < im.size[0]; ++i)
+        if ((Eigen::Vector3d(double(i) * h[0], double(j) * h[1], double(k) * h[2]) - centre).norm() < r)
+          im.labels[std::size_t(i + im.size[0] * (j + im.size[1] * k))] = 1;
+  im.notes.push_back(std::to_string(centre.x()) + " " + std::to_string(centre.y()) + " " + std::to_string(centre.z()));
+  return im;
+}
+
+}  // namespace
+
+TEST(LabelSurface, AnAnalyticBallAtIsotropicAndAnisotropicVoxels) {
+  const double r = 20;
+  Eigen::Matrix4d frame = Eigen::Matrix4d::Identity();
+  frame.topLeftCorner<3, 3>() = Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
+  frame.topRightCorner<3, 1>() = Eigen::Vector3d(-30, 12, 100);
+  for (const Eigen::Vector3d& h : {Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(2.5, 1, 1)}) {
+    SCOPED_TRACE(h.transpose());
+    const io::LabelImage im = rasterised_ball(h, r, frame);
+    std::istringstream c(im.notes.back());
+    Eigen::Vector3d centre;
+    c >> centre.x() >> centre.y() >> centre.z();
+    const Eigen::Vector3d world_centre = (frame * Eigen::Vector4d(centre.x(), centre.y(), centre.z(), 1)).head<3>();
+    const auto t0 = std::chrono::steady_clock::now();
+    const io::Surface s = io::label_surface(im);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ASSERT_GT(s.triangles.size(), 100u);
+    double sum2 = 0, worst = 0;
+    for (const auto& v : s.vertices) {
+      const double d = std::abs((v - world_centre).norm() - r);
+      sum2 += d * d;
+      worst = std::max(worst, d);
+    }
+    const double rms = std::sqrt(sum2 / double(s.vertices.size()));
+    const double volume = phrenic::mesh::signed_volume(s.vertices, s.triangles), exact = 4.0 / 3 * M_PI * r * r * r;
+    std::cout << "ball r 20 mm at " << h.transpose() << " mm: " << s.vertices.size() << " vertices, rms " << rms << " mm, max " << worst
+              << " mm, volume " << (volume / exact - 1) * 100 << " %, " << seconds << " s\n";
+    const double voxel = h.maxCoeff();   // the "voxel": the coarsest spacing
+    EXPECT_LT(rms, 0.3 * voxel);
+    EXPECT_LT(worst, 1.0 * voxel);
+    EXPECT_NEAR(volume / exact, 1, 0.01);
+    EXPECT_TRUE(phrenic::mesh::boundary_edges(s.triangles).empty());   // closed
+  }
 }

@@ -1,0 +1,23 @@
+// A surface from a label image: the boundary of the chosen labels, smooth and closed, through
+// CGAL's Mesh_3 on the image's (Gaussian-smoothed) indicator of those labels, iso-value ½.
+#pragma once
+#include <vector>
+
+#include "io/label_image.hpp"
+#include "io/surface.hpp"
+
+namespace phrenic::io {
+
+struct LabelSurfaceOptions {
+  std::vector<int> labels;          // the labels inside; empty: every label but 0
+  double smoothing_mm = -1;         // σ of the Gaussian on the indicator; < 0: 0.5 × the smallest spacing
+  double facet_size_mm = 0;         // Mesh_3's facet size; 0: 1.5 × the smallest spacing
+  double facet_distance_mm = 0;     // Mesh_3's facet distance; 0: 0.1 × the smallest spacing
+};
+
+// The surface in the image's world frame (RAS, mm), outward, closed where the labels are closed
+// (the image's outside counts as outside). InputError naming the image when no voxel holds the
+// labels.
+Surface label_surface(const LabelImage& image, const LabelSurfaceOptions& options = {});
+
+}  // namespace phrenic::io
