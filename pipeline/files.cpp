@@ -47,6 +47,12 @@ std::string sha256_text(const std::string& text) {
   return hex_digest("text", [&](EVP_MD_CTX* ctx) { return EVP_DigestUpdate(ctx, text.data(), text.size()) == 1; });
 }
 
+nlohmann::json read_json_file(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error("cannot read " + path.string());
+  return nlohmann::json::parse(in);
+}
+
 void write_file_atomically(const std::string& path, const std::string& text) { io::write_atomically(path, text); }
 
 std::vector<std::filesystem::path> remove_stale_partials(const std::filesystem::path& folder) {

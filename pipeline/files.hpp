@@ -1,6 +1,7 @@
 // Writing output files so that a failure leaves nothing behind.
 #pragma once
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 #include <system_error>
@@ -11,6 +12,10 @@ namespace phrenic::pipeline {
 // std::runtime_error naming the path when the file cannot be read.
 std::string sha256_file(const std::string& path);
 std::string sha256_text(const std::string& text);
+
+// A JSON file phrenic wrote (a stage's record, a report); std::runtime_error naming the path when
+// it cannot be read, nlohmann::json's parse error when it is not JSON.
+nlohmann::json read_json_file(const std::filesystem::path& path);
 
 // Writes text to path.tmp-PID, then renames it onto path; throws std::runtime_error naming the
 // path when it cannot, leaving no temporary behind (io::write_atomically, the one copy).

@@ -3,7 +3,6 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <functional>
 #include <iostream>
 #include <sstream>
@@ -36,12 +35,6 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
-json read_json(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot read " + path.string());
-  return json::parse(in);
-}
-
 // The stages of one run, each in its own folder of DIR, taken from the cache when its key matches.
 class Stages {
  public:
@@ -62,7 +55,7 @@ class Stages {
     const fs::path folder = out_ / name;
     if (fs::is_regular_file(folder / "stage.json")) {
       try {
-        json cached = read_json(folder / "stage.json");
+        json cached = read_json_file(folder / "stage.json");
         if (cached.value("key", "") == rec.key) {
           rec.cached = true;
           rec.result = cached["result"];
@@ -96,11 +89,6 @@ class Stages {
     static const std::string none;
     return none;
   }
-  bool ran(const std::string& name) const {
-    for (const auto& r : records_)
-      if (r.name == name) return !r.cached;
-    return false;
-  }
   const std::vector<StageRecord>& records() const { return records_; }
 
  private:
@@ -126,7 +114,8 @@ json check_surface(const CaseSurface& s) {
   const RegisterTarget t = load_case_surface(s);
   io::ReadResult read;
   read.surface = t.surface;
-  read.format = fs::path(s.path).extension().string().substr(1);
+  read.format = fs::path(s.path).extension().string();
+  if (!read.format.empty()) read.format.erase(0, 1);   // ".vtp" → "vtp"
   read.notes = t.notes;
   const io::MeshReport report = io::validate(t.surface);
   return report_json(s.path, read, report);
@@ -163,9 +152,9 @@ json input_hashes(const CaseSpec& c, const RegisterTemplate& t) {
   return h;
 }
 
-// Checks what can be checked before any stage runs: the template, its parameters, the trace.
-void check_case(const CaseSpec& c) {
-  const LoadedScene t = load_scene(c.template_scene, c.refine);
+// Checks what can be checked before any stage runs: the template (loaded at the case's
+// resolution), its parameters, the trace.
+void check_case(const CaseSpec& c, const LoadedScene& t) {
   if (c.refine > 0 || c.error_estimate == "time_step_and_refine") {
     try {
       check_error_estimate(t, ErrorEstimate::TimeStepAndRefine);
@@ -195,8 +184,8 @@ int run_case(const std::string& case_path, const RunOptions& o) {
   if (fs::exists(o.out_dir) && !fs::is_directory(o.out_dir)) throw io::InputError("--out " + o.out_dir + ": exists and is not a folder");
   CaseSpec c = load_case(case_path);
   if (o.threads >= 0) c.effective["threads"] = c.threads = o.threads;
-  check_case(c);
   const RegisterTemplate templ = load_template(c.template_scene, "", "", c.refine);
+  check_case(c, *templ.scene);
   const json hashes = input_hashes(c, templ);
   const json version = {{"version", phrenic_version()}, {"git", phrenic_git_hash()}};
   const fs::path out(o.out_dir);

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <sstream>
 
 #include "io/surface_io.hpp"
@@ -103,12 +102,6 @@ std::vector<double> vertex_areas(const io::Surface& s) {
     for (int v : t) a[v] += area / 3;
   }
   return a;
-}
-
-json read_json_file(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error("cannot read " + path.string());
-  return json::parse(in);
 }
 
 const io::DataArray* find_array(const io::Surface& s, const std::string& name) {

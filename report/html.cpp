@@ -93,7 +93,16 @@ const char* kPage = R"JS(
     new Chart(canvas.getContext('2d'), config);
     var pixels = canvas.getContext('2d').getImageData(0, 0, canvas.width, canvas.height).data, drawn = 0;
     for (var i = 3; i < pixels.length; i += 4) if (pixels[i] > 0) ++drawn;
-    checks.charts[id] = drawn > 500;
+    // drawn, and with data: axes alone would pass the pixel count; every dataset has finite values
+    var values = 0, finite = true;
+    config.data.datasets.forEach(function (d) {
+      d.data.forEach(function (p) {
+        var v = typeof p === 'number' ? p : (p && p.y);
+        ++values;
+        finite = finite && typeof v === 'number' && isFinite(v);
+      });
+    });
+    checks.charts[id] = drawn > 500 && values > 0 && finite;
   }
   function xy(xs, ys) { return xs.map(function (x, i) { return {x: x, y: ys[i]}; }); }
   function line(label, points, colour, axis) {

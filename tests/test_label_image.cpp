@@ -185,12 +185,12 @@ TEST(LabelImage, TheRealLungMaskHasItsVolume) {
 
 namespace {
 
-// A ball of radius r (mm) about c rasterised (voxel centres inside are 1) on a grid with spacing h
-// and a rotated, shifted frame.
-io::LabelImage rasterised_ball(const Eigen::Vector3d& h, double r, const Eigen::Matrix4d& frame) {
+// An ellipsoid of semi-axes `semi` (mm, along the grid's axes) rasterised (voxel centres inside are 1)
+// on a grid with spacing h and a rotated, shifted frame; its centre (grid mm) in the notes.
+io::LabelImage rasterised_ellipsoid(const Eigen::Vector3d& h, const Eigen::Vector3d& semi, const Eigen::Matrix4d& frame) {
   io::LabelImage im;
   im.path = "ball";
-  for (int a = 0; a < 3; ++a) im.size[a] = std::int64_t(std::ceil((2 * r + 8) / h[a]));
+  for (int a = 0; a < 3; ++a) im.size[a] = std::int64_t(std::ceil((2 * semi.maxCoeff() + 8) / h[a]));
   im.spacing = h;
   im.voxel_to_world = frame;
   im.voxel_to_world.topLeftCorner<3, 3>() = frame.topLeftCorner<3, 3>() * h.asDiagonal();
@@ -200,7 +200,7 @@ io::LabelImage rasterised_ball(const Eigen::Vector3d& h, double r, const Eigen::
   for (std::int64_t k = 0; k < im.size[2]; ++k)
     for (std::int64_t j = 0; j < im.size[1]; ++j)
       for (std::int64_t i = 0; i < im.size[0]; ++i)
-        if ((Eigen::Vector3d(double(i) * h[0], double(j) * h[1], double(k) * h[2]) - centre).norm() < r)
+        if ((Eigen::Vector3d(double(i) * h[0], double(j) * h[1], double(k) * h[2]) - centre).cwiseQuotient(semi).norm() < 1)
           im.labels[std::size_t(i + im.size[0] * (j + im.size[1] * k))] = 1;
   im.notes.push_back(std::to_string(centre.x()) + " " + std::to_string(centre.y()) + " " + std::to_string(centre.z()));
   return im;
@@ -215,7 +215,7 @@ TEST(LabelSurface, AnAnalyticBallAtIsotropicAndAnisotropicVoxels) {
   frame.topRightCorner<3, 1>() = Eigen::Vector3d(-30, 12, 100);
   for (const Eigen::Vector3d& h : {Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(2.5, 1, 1)}) {
     SCOPED_TRACE(h.transpose());
-    const io::LabelImage im = rasterised_ball(h, r, frame);
+    const io::LabelImage im = rasterised_ellipsoid(h, Eigen::Vector3d::Constant(r), frame);
     std::istringstream c(im.notes.back());
     Eigen::Vector3d centre;
     c >> centre.x() >> centre.y() >> centre.z();
@@ -239,5 +239,42 @@ TEST(LabelSurface, AnAnalyticBallAtIsotropicAndAnisotropicVoxels) {
     EXPECT_LT(worst, 1.0 * voxel);
     EXPECT_NEAR(volume / exact, 1, 0.01);
     EXPECT_TRUE(phrenic::mesh::boundary_edges(s.triangles).empty());   // closed
+  }
+}
+
+// Held out: the defaults (smoothing, facet size and distance) were set while looking at the ball
+// above only; an ellipsoid of other curvatures (radii of curvature 6.5 to 40 mm) is judged here
+// against the same bounds.
+TEST(LabelSurface, AHeldOutEllipsoid) {
+  const Eigen::Vector3d semi(22, 16, 11);
+  Eigen::Matrix4d frame = Eigen::Matrix4d::Identity();
+  frame.topLeftCorner<3, 3>() = Eigen::AngleAxisd(-0.7, Eigen::Vector3d(0, 1, 2).normalized()).toRotationMatrix();
+  frame.topRightCorner<3, 1>() = Eigen::Vector3d(5, -60, 40);
+  const Eigen::Matrix3d R = frame.topLeftCorner<3, 3>();
+  for (const Eigen::Vector3d& h : {Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(1, 1, 2.5)}) {
+    SCOPED_TRACE(h.transpose());
+    const io::LabelImage im = rasterised_ellipsoid(h, semi, frame);
+    std::istringstream c(im.notes.back());
+    Eigen::Vector3d centre;
+    c >> centre.x() >> centre.y() >> centre.z();
+    const io::Surface s = io::label_surface(im);
+    double sum2 = 0, worst = 0;
+    for (const auto& v : s.vertices) {
+      // first-order distance to the ellipsoid: (F − 1) / |∇F|, F = |q / semi|, in the grid's frame
+      const Eigen::Vector3d q = R.transpose() * (v - frame.topRightCorner<3, 1>()) - centre;
+      const double F = q.cwiseQuotient(semi).norm();
+      const double d = std::abs(F - 1) / (q.cwiseQuotient(semi.cwiseProduct(semi)) / F).norm();
+      sum2 += d * d;
+      worst = std::max(worst, d);
+    }
+    const double rms = std::sqrt(sum2 / double(s.vertices.size()));
+    const double volume = phrenic::mesh::signed_volume(s.vertices, s.triangles), exact = 4.0 / 3 * M_PI * semi.prod();
+    std::cout << "ellipsoid 22 x 16 x 11 mm at " << h.transpose() << " mm: " << s.vertices.size() << " vertices, rms " << rms
+              << " mm, max " << worst << " mm, volume " << (volume / exact - 1) * 100 << " %\n";
+    const double voxel = h.maxCoeff();
+    EXPECT_LT(rms, 0.3 * voxel);
+    EXPECT_LT(worst, 1.0 * voxel);
+    EXPECT_NEAR(volume / exact, 1, 0.01);
+    EXPECT_TRUE(phrenic::mesh::boundary_edges(s.triangles).empty());
   }
 }
