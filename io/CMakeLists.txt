@@ -1,6 +1,9 @@
 add_library(phrenic_io
   label_image.cpp
+  label_surface.cpp
   label_surface_cgal.cpp
+  label_contours.cpp
+  slice_stack.cpp
   pml.cpp
   lml.cpp
   vtk.cpp
@@ -21,5 +24,8 @@ add_library(phrenic_io
   validate_cgal.cpp
   repair_cgal.cpp
 )
+# OpenCV (imgproc: contours; imgcodecs: slice stacks) privately, like nifticlib and CGAL.
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 target_include_directories(phrenic_io PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(phrenic_io PUBLIC phrenic_mesh Eigen3::Eigen PRIVATE pugixml assimp::assimp CGAL::CGAL phrenic_nifti2)
+target_include_directories(phrenic_io SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(phrenic_io PUBLIC phrenic_mesh Eigen3::Eigen PRIVATE pugixml nlohmann_json::nlohmann_json assimp::assimp CGAL::CGAL phrenic_nifti2 ${OpenCV_LIBS})

@@ -5,6 +5,7 @@
 #include <nifti2_io.h>
 
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <memory>
@@ -134,6 +135,23 @@ std::map<std::int32_t, std::int64_t> label_counts(const LabelImage& image) {
   std::map<std::int32_t, std::int64_t> counts;
   for (std::int32_t v : image.labels) ++counts[v];
   return counts;
+}
+
+std::vector<std::uint8_t> label_indicator(const LabelImage& image, const std::vector<int>& labels, std::int64_t* count) {
+  std::vector<int> wanted(labels);
+  std::sort(wanted.begin(), wanted.end());
+  std::vector<std::uint8_t> out(image.labels.size());
+  std::int64_t n = 0;
+  for (size_t v = 0; v < out.size(); ++v) {
+    const std::int32_t label = image.labels[v];
+    const bool in = wanted.empty() ? label != 0
+                    : wanted.size() == 1 ? label == wanted[0]
+                                         : std::binary_search(wanted.begin(), wanted.end(), label);
+    out[v] = in;
+    n += in;
+  }
+  if (count) *count = n;
+  return out;
 }
 
 }  // namespace phrenic::io

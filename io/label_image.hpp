@@ -37,6 +37,10 @@ LabelImage read_nifti_labels(const std::string& path);
 // Each label present with its number of voxels, in increasing label order.
 std::map<std::int32_t, std::int64_t> label_counts(const LabelImage& image);
 
+// The indicator of `labels` (empty: every label but 0), one byte per voxel in the image's order,
+// and how many voxels it holds.
+std::vector<std::uint8_t> label_indicator(const LabelImage& image, const std::vector<int>& labels, std::int64_t* count = nullptr);
+
 // Whether the path names a NIfTI file (.nii, .nii.gz).
 bool is_nifti_path(const std::string& path);
 

@@ -62,7 +62,6 @@ Surface label_surface(const LabelImage& image, const LabelSurfaceOptions& o) {
   const double sigma_mm = o.smoothing_mm < 0 ? 0.5 * h : o.smoothing_mm;
   const double size = o.facet_size_mm > 0 ? o.facet_size_mm : 2 * h;
   const double distance = o.facet_distance_mm > 0 ? o.facet_distance_mm : 0.25 * h;
-  const std::set<int> inside(o.labels.begin(), o.labels.end());
   // the indicator, padded so that the smoothing and the surface close inside the grid
   const Eigen::Vector3d sigma = Eigen::Vector3d::Constant(sigma_mm).cwiseQuotient(image.spacing);
   std::array<std::int64_t, 3> pad, n;
@@ -72,14 +71,12 @@ Surface label_surface(const LabelImage& image, const LabelSurfaceOptions& o) {
   }
   std::vector<float> v(std::size_t(n[0] * n[1] * n[2]), 0.f);
   std::int64_t count = 0;
+  const std::vector<std::uint8_t> in = label_indicator(image, o.labels, &count);
   for (std::int64_t k = 0; k < image.size[2]; ++k)
     for (std::int64_t j = 0; j < image.size[1]; ++j)
-      for (std::int64_t i = 0; i < image.size[0]; ++i) {
-        const int label = image.at(i, j, k);
-        if (inside.empty() ? label == 0 : !inside.count(label)) continue;
-        v[std::size_t((i + pad[0]) + n[0] * ((j + pad[1]) + n[1] * (k + pad[2])))] = 1.f;
-        ++count;
-      }
+      for (std::int64_t i = 0; i < image.size[0]; ++i)
+        if (in[std::size_t(i + image.size[0] * (j + image.size[1] * k))])
+          v[std::size_t((i + pad[0]) + n[0] * ((j + pad[1]) + n[1] * (k + pad[2])))] = 1.f;
   if (count == 0) throw InputError(image.path + ": no voxel holds the labels asked for");
   gaussian(v, n, sigma);
 
@@ -112,8 +109,10 @@ Surface label_surface(const LabelImage& image, const LabelSurfaceOptions& o) {
   std::vector<std::vector<mesh::Tri>> by_piece;
   by_piece.resize(std::size_t(pieces));
   for (size_t t = 0; t < s.triangles.size(); ++t) by_piece[std::size_t(piece[t])].push_back(s.triangles[t]);
+  std::vector<char> inward(by_piece.size());
+  for (size_t p = 0; p < by_piece.size(); ++p) inward[p] = mesh::signed_volume(s.vertices, by_piece[p]) < 0;
   for (size_t t = 0; t < s.triangles.size(); ++t)
-    if (mesh::signed_volume(s.vertices, by_piece[std::size_t(piece[t])]) < 0) std::swap(s.triangles[t][1], s.triangles[t][2]);
+    if (inward[std::size_t(piece[t])]) std::swap(s.triangles[t][1], s.triangles[t][2]);
   return s;
 }
 

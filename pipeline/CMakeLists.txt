@@ -10,6 +10,7 @@ add_library(phrenic_pipeline
   predict.cpp
   pml_geometry.cpp
   register.cpp
+  labels.cpp
   run.cpp
   run_report.cpp
   sanity.cpp

@@ -13,6 +13,7 @@
 #include <Eigen/Geometry>
 
 #include "io/errors.hpp"
+#include "io/slice_stack.hpp"
 #include "io/surface_io.hpp"
 
 namespace phrenic::pipeline {
@@ -444,7 +445,9 @@ std::string distance_csv(const std::vector<Eigen::Vector3d>& points, const std::
   return out;
 }
 
-io::Surface read_measurable_surface(const std::string& path) {
+io::Surface read_measurable_surface(const std::string& path, const LabelInput& labels) {
+  if (io::is_label_image_path(path)) return label_image_surface(io::read_label_image(path), labels);
+  refuse_label_options(labels, path);
   io::Surface s = io::read_surface(path).surface;
   bool area = false;
   for (const auto& t : s.triangles)

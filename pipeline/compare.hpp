@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "io/surface.hpp"
+#include "pipeline/labels.hpp"
 #include "registration/distance.hpp"
 #include "registration/sampling.hpp"
 
@@ -127,9 +128,10 @@ nlohmann::json compare_json(const CompareResult& result, const CompareOptions& o
 // (replacing any of those names): what `phrenic compare --out` writes.
 io::Surface with_distances(io::Surface surface, const DirectedStats& distances);
 
-// A surface file (io::read_surface) with at least one triangle of positive area, the input of
-// compare and of a fit's reference; io::InputError naming the file otherwise.
-io::Surface read_measurable_surface(const std::string& path);
+// A surface file (io::read_surface), or a label image's surface as `labels` says, with at least
+// one triangle of positive area: the input of compare and of a fit's reference; io::InputError
+// naming the file otherwise.
+io::Surface read_measurable_surface(const std::string& path, const LabelInput& labels = {});
 
 // ---- points: phrenic distance -----------------------------------------------------------------
 

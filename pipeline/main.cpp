@@ -14,6 +14,7 @@
 #include "io/errors.hpp"
 #include "io/label_image.hpp"
 #include "io/label_surface.hpp"
+#include "io/slice_stack.hpp"
 #include "io/lml.hpp"
 #include "io/pml.hpp"
 #include "io/surface_io.hpp"
@@ -21,6 +22,7 @@
 #include "pipeline/commands.hpp"
 #include "pipeline/compare.hpp"
 #include "pipeline/files.hpp"
+#include "pipeline/labels.hpp"
 #include "pipeline/mesh_stage.hpp"
 #include "pipeline/register.hpp"
 #include "pipeline/run.hpp"
@@ -93,14 +95,24 @@ int run_simulate(const std::string& scene_path, const std::string& loads, const 
   return 0;
 }
 
+// The options of a label image taken as a surface: --label, --face and how the surface and the
+// contours are made; `prefix` names them for one input (register's "target-").
+void add_label_options(CLI::App* app, pipeline::LabelInput& in, std::string& face, const std::string& prefix) {
+  const std::string p = "--" + prefix;
+  app->add_option(p + "label", in.labels, "a label image: the labels inside (comma-separated; default: every label but 0)")->delimiter(',');
+  app->add_option(p + "face", face, "a label image: superior or inferior, the part of its surface facing that way (a lung mask's inferior face is the diaphragm's upper face)");
+  app->add_option(p + "face-pieces", in.face_pieces, "a label image's face: keep its N largest pieces (default 0: all; a lung mask's bases: 2)");
+  app->add_option(p + "facet-size", in.surface.facet_size_mm, "a label image's surface: Mesh_3's facet size, mm (default 2 x the smallest spacing)");
+  app->add_option(p + "facet-distance", in.surface.facet_distance_mm, "a label image's surface: Mesh_3's facet distance, mm (default 0.25 x the smallest spacing)");
+  app->add_option(p + "smoothing", in.surface.smoothing_mm, "a label image's surface: the Gaussian's sigma on the labels, mm (default 0.5 x the smallest spacing)");
+  app->add_option(p + "min-contour-area", in.contours.min_area_mm2, "a label image's contours: smaller polygons are specks, dropped and counted, mm² (default 4 pixels)");
+}
+
 // A label image: its grid, its frame, its labels with their volumes.
 int run_check_labels(const std::string& path, bool json, const std::vector<int>& wanted) {
-  const io::LabelImage image = io::read_nifti_labels(path);
+  const io::LabelImage image = io::read_label_image(path);
+  pipeline::check_labels_present(image, wanted);
   const auto counts = io::label_counts(image);
-  std::string present;
-  for (const auto& [label, n] : counts) present += (present.empty() ? "" : ", ") + std::to_string(label);
-  for (int label : wanted)
-    if (!counts.count(label)) throw io::InputError(path + ": --label " + std::to_string(label) + ": absent from the image (labels present: " + present + ")");
   nlohmann::json labels = nlohmann::json::object();
   for (const auto& [label, n] : counts)
     if (wanted.empty() || std::find(wanted.begin(), wanted.end(), label) != wanted.end())
@@ -108,7 +120,7 @@ int run_check_labels(const std::string& path, bool json, const std::vector<int>&
   nlohmann::json transform = nlohmann::json::array();
   for (int r = 0; r < 4; ++r) transform.push_back({image.voxel_to_world(r, 0), image.voxel_to_world(r, 1), image.voxel_to_world(r, 2), image.voxel_to_world(r, 3)});
   const nlohmann::json j = {{"file", path},
-                            {"format", "nifti"},
+                            {"format", io::is_nifti_path(path) ? "nifti" : "slice stack"},
                             {"size", image.size},
                             {"spacing_mm", {image.spacing.x(), image.spacing.y(), image.spacing.z()}},
                             {"frame", image.frame},
@@ -120,7 +132,7 @@ int run_check_labels(const std::string& path, bool json, const std::vector<int>&
     std::cout << j.dump(2) << "\n";
     return 0;
   }
-  std::cout << path << ": NIfTI label image, " << image.size[0] << " x " << image.size[1] << " x " << image.size[2] << " voxels of "
+  std::cout << path << ": " << (io::is_nifti_path(path) ? "NIfTI" : "slice stack") << " label image, " << image.size[0] << " x " << image.size[1] << " x " << image.size[2] << " voxels of "
             << image.spacing.x() << " x " << image.spacing.y() << " x " << image.spacing.z() << " mm, " << image.frame << " frame from its "
             << image.transform << "\n";
   for (const auto& [label, v] : labels.items())
@@ -151,20 +163,27 @@ int run_check(const std::string& path, bool json, bool no_self_intersections) {
   return 0;
 }
 
-// A label image to its labels' surface (io/label_surface.hpp), in the image's RAS frame.
-int run_convert_labels(const std::string& in, const std::string& out, const std::vector<int>& labels, io::LabelSurfaceOptions options,
-                       bool quiet) {
+// A label image to its labels' surface or face (io/label_surface.hpp), or to its contours
+// (io/label_contours.hpp), in the image's RAS frame.
+int run_convert_labels(const std::string& in, const std::string& out, const pipeline::LabelInput& labels, bool contours, bool quiet) {
   const auto start = std::chrono::steady_clock::now();
-  const io::LabelImage image = io::read_nifti_labels(in);
-  const auto counts = io::label_counts(image);
-  for (int label : labels)
-    if (!counts.count(label)) throw io::InputError(in + ": --label " + std::to_string(label) + ": absent from the image");
-  options.labels = labels;
-  const io::Surface surface = io::label_surface(image, options);
-  io::write_surface(out, surface);
+  const io::LabelImage image = io::read_label_image(in);
+  std::ostringstream what;
+  if (contours) {
+    if (labels.face != io::Face::All) throw io::InputError("--face: the contours are every slice's whole boundary; --face is for the surface");
+    const io::SliceContours c = pipeline::label_image_contours(image, labels);
+    const io::Surface lines = io::contour_lines(c);
+    io::write_surface(out, lines);
+    what << c.contours.size() << " contours on " << c.heights.size() << " slices, " << lines.vertices.size() << " points, " << c.specks
+         << " specks under " << c.min_area_mm2 << " mm² dropped";
+  } else {
+    const io::Surface surface = pipeline::label_image_surface(image, labels);
+    io::write_surface(out, surface);
+    what << surface.vertices.size() << " vertices, " << surface.triangles.size() << " triangles, face " << io::face_name(labels.face);
+  }
   if (!quiet)
-    std::cerr << "convert: wrote " << out << " (" << surface.vertices.size() << " vertices, " << surface.triangles.size()
-              << " triangles, RAS frame, " << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s)\n";
+    std::cerr << "convert: wrote " << out << " (" << what.str() << ", RAS frame, "
+              << std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() << " s)\n";
   return 0;
 }
 
@@ -235,7 +254,7 @@ int run_distance(const std::string& surface_path, const std::string& points_path
 }
 
 int run_compare(const std::string& predicted_path, const std::string& reference_path, const std::string& out_dir,
-                const pipeline::CompareOptions& options, bool quiet) {
+                const pipeline::CompareOptions& options, const pipeline::LabelInput& labels, bool quiet) {
   if (!(options.density_per_mm2 > 0) || !std::isfinite(options.density_per_mm2))
     throw io::InputError("--sample-density: expected a number of samples per mm² > 0, got " + text(options.density_per_mm2));
   if (!(options.cutoff_mm >= 0)) throw io::InputError("--cutoff: expected a distance ≥ 0 mm, got " + text(options.cutoff_mm));
@@ -244,8 +263,8 @@ int run_compare(const std::string& predicted_path, const std::string& reference_
   check_threads(options.threads);
   if (!out_dir.empty() && fs::exists(out_dir) && !fs::is_directory(out_dir))
     throw io::InputError("--out " + out_dir + ": exists and is not a folder");
-  const io::Surface predicted = pipeline::read_measurable_surface(predicted_path);
-  const io::Surface reference = pipeline::read_measurable_surface(reference_path);
+  const io::Surface predicted = pipeline::read_measurable_surface(predicted_path, labels);
+  const io::Surface reference = pipeline::read_measurable_surface(reference_path, labels);
   const pipeline::CompareResult r = pipeline::compare_surfaces(predicted, reference, options);
   nlohmann::json j = pipeline::compare_json(r, options);
   j["files"] = {{"predicted", predicted_path}, {"reference", reference_path}};
@@ -278,13 +297,22 @@ struct RegisterArgs {
   bool similarity = false, quiet = false, no_self_intersections = false, no_rim_pairs = false, no_slices = false;
   int threads = 0;
   int match_vertices = pipeline::RegisterOptions{}.match_vertices;
+  pipeline::LabelInput target_labels;
+  std::string target_face;
 };
 
 // One line on the target's slice stack when it has one, else nothing.
-std::string slice_summary(const pipeline::RegisterResult& r) {
+std::string slice_summary(const pipeline::RegisterResult& r, bool from_labels) {
   const registration::SliceStack& stack = r.slices;
   if (!stack.found) return "";
   std::ostringstream line;
+  if (from_labels) {
+    line << "register: target: a label image's contours on " << stack.levels.size() << " slices of " << stack.spacing_mm << " mm along ("
+         << stack.direction.transpose() << "); matched through " << r.nonrigid.contour_pairs << " of " << r.nonrigid.contour_points
+         << " contour points (rms " << r.nonrigid.contour_rms_mm << " mm) and " << r.nonrigid.rim_crossing_pairs << " of "
+         << stack.rim_crossings.size() << " rim crossings\n";
+    return line.str();
+  }
   line << "register: target: a stack of " << stack.spacing_mm << " mm slices along (" << stack.direction.transpose() << "), "
        << stack.levels.size() << " terraces (" << std::round(1000 * stack.terrace_share) / 10 << " % of its footprint); matched through "
        << r.nonrigid.contour_pairs << " of " << r.nonrigid.contour_points << " contour points (rms " << r.nonrigid.contour_rms_mm
@@ -299,7 +327,9 @@ int run_register(const RegisterArgs& a) {
   const auto start = std::chrono::steady_clock::now();
   pipeline::RegisterInputs inputs;
   inputs.templ = pipeline::load_template(a.template_path, a.template_axes, a.diaphragm);
-  inputs.target = pipeline::load_target(a.target_path, a.target_axes, a.target_repairs);
+  pipeline::LabelInput labels = a.target_labels;
+  labels.face = io::parse_face(a.target_face, "--target-face");
+  inputs.target = pipeline::load_target(a.target_path, a.target_axes, a.target_repairs, labels);
   pipeline::RegisterOptions options;
   options.similarity = a.similarity;
   options.threads = a.threads;
@@ -323,7 +353,7 @@ int run_register(const RegisterArgs& a) {
               << inputs.target.surface.vertices.size() << " vertices, " << inputs.target.surface.triangles.size() << " triangles\n"
               << "register: " << (a.similarity ? "similarity" : "rigid") << " (" << rigid.initialisation << "): "
               << rigid.iterations << " iterations, rms " << rigid.rms_mm << " mm, scale " << rigid.transform.scale << "\n"
-              << slice_summary(r)
+              << slice_summary(r, inputs.target.contours.has_value())
               << "register: non-rigid: " << r.nonrigid.global_steps << " " << r.nonrigid.global_model << " steps (" << r.nonrigid.rim_pairs_at_start << " of "
               << r.nonrigid.rim_vertices << " rim vertices paired), " << r.nonrigid.steps << " steps, rms "
               << (r.nonrigid.rms_history.empty() ? 0.0 : r.nonrigid.rms_history.back()) << " mm\n"
@@ -378,25 +408,23 @@ int main(int argc, char** argv) {
   check->add_flag("--json", json, "print the report as JSON");
   check->add_flag("--no-self-intersections", no_self, "skip the self-intersection test (the slowest)");
   std::vector<int> check_labels;
-  check->add_option("--label", check_labels, "a label image (.nii, .nii.gz): the labels to report (default: every one); an absent one is an error")
+  check->add_option("--label", check_labels, "a label image: the labels to report (default: every one); an absent one is an error")
       ->delimiter(',');
 
   std::string in, out;
   std::vector<std::string> repairs;
   std::vector<double> superior;
-  CLI::App* convert = app.add_subcommand("convert", "Convert a surface between formats, optionally repaired; PML/LML to canonical form; a label image (NIfTI) to its surface");
-  convert->add_option("IN", in, "input file")->required();
+  CLI::App* convert = app.add_subcommand("convert", "Convert a surface between formats, optionally repaired; PML/LML to canonical form; a label image to its surface, face or contours");
+  convert->add_option("IN", in, "input file: a surface, PML/LML, or a label image (.nii, .nii.gz, or a slice stack's .json)")->required();
   convert->add_option("OUT", out, "output file (.vtp .stl .ply .obj .vtk .pml)")->required();
   convert->add_option("--repair", repairs,
                       "weld[=TOL_MM], drop-degenerate, orient, keep-largest[=N], fill-holes[=MAX_EDGES], scale=FACTOR, thoracic-face");
   convert->add_option("--superior", superior, "superior axis for thoracic-face (default 0 0 1)")->expected(3);
-  std::vector<int> convert_labels;
-  io::LabelSurfaceOptions label_surface;
-  convert->add_option("--facet-size", label_surface.facet_size_mm, "a label image's surface: Mesh_3's facet size, mm (default 1.5 x the smallest spacing)");
-  convert->add_option("--facet-distance", label_surface.facet_distance_mm, "a label image's surface: Mesh_3's facet distance, mm (default 0.1 x the smallest spacing)");
-  convert->add_option("--smoothing", label_surface.smoothing_mm, "a label image's surface: the Gaussian's sigma on the labels, mm (default 0.5 x the smallest spacing)");
-  convert->add_option("--label", convert_labels, "a label image (.nii, .nii.gz) in: the labels whose surface is written (default: every label but 0)")
-      ->delimiter(',');
+  pipeline::LabelInput convert_labels;
+  std::string convert_face;
+  bool contours = false;
+  add_label_options(convert, convert_labels, convert_face, "");
+  convert->add_flag("--contours", contours, "a label image in: write its contours, slice by slice, as polylines (.vtp/.vtk lines)");
   convert->add_flag("--quiet", quiet, "no report on stderr");
 
   std::string surface_path, points_path, distance_out;
@@ -419,12 +447,15 @@ int main(int argc, char** argv) {
   compare->add_option("--tolerances", compare_options.tolerances_mm, "mm, comma-separated: the distances within_mm and surface Dice are taken at (default 1,2,3)")
       ->delimiter(',');
   compare->add_option("--threads", compare_options.threads, "threads (0: every core)");
+  pipeline::LabelInput compare_labels;
+  std::string compare_face;
+  add_label_options(compare, compare_labels, compare_face, "");
   compare->add_flag("--quiet", quiet, "no report on stderr");
 
   RegisterArgs reg;
   CLI::App* registration = app.add_subcommand("register", "Align and elastically match a template (scene, PML or surface) to a diaphragm surface");
   registration->add_option("--template", reg.template_path, "scene (.yaml), PML model or surface")->required();
-  registration->add_option("--target", reg.target_path, "the patient's diaphragm surface (any surface format, PML too)")->required();
+  registration->add_option("--target", reg.target_path, "the patient's diaphragm: a surface (any format, PML too) or a label image (.nii, .nii.gz, a slice stack's .json)")->required();
   registration->add_option("--out", reg.out_dir, "folder for registration.json and the registered model (default: print the JSON)");
   registration->add_option("--template-axes", reg.template_axes, "template axes code, e.g. LSA (+x left, +y superior, +z anterior); a scene's measures by default");
   registration->add_option("--target-axes", reg.target_axes, "target axes code, e.g. LPS (+x left, +y posterior, +z superior)");
@@ -438,6 +469,7 @@ int main(int argc, char** argv) {
                          "match the target's surface even when it is a stack of thick slices (terraces and risers), not its contours");
   registration->add_option("--match-vertices", reg.match_vertices, "a diaphragm with fewer vertices is matched subdivided (default 500)");
   registration->add_option("--threads", reg.threads, "threads (0: every core)");
+  add_label_options(registration, reg.target_labels, reg.target_face, "target-");
   registration->add_flag("--quiet", reg.quiet, "no summary on stderr");
 
   pipeline::FitArgs fit;
@@ -500,20 +532,27 @@ int main(int argc, char** argv) {
       return run_simulate(scene, loads, out_dir, no_frames, quiet, estimate);
     }
     if (*check) {
-      if (io::is_nifti_path(mesh)) return run_check_labels(mesh, json, check_labels);
-      if (!check_labels.empty()) throw io::InputError("--label: only for a label image (.nii, .nii.gz)");
+      if (io::is_label_image_path(mesh)) return run_check_labels(mesh, json, check_labels);
+      if (!check_labels.empty()) throw io::InputError("--label: only for a label image (.nii, .nii.gz, a slice stack's .json)");
       return run_check(mesh, json, no_self);
     }
     if (*convert) {
-      if (io::is_nifti_path(in)) {
+      convert_labels.face = io::parse_face(convert_face, "--face");
+      if (io::is_label_image_path(in)) {
         if (!repairs.empty()) throw io::InputError("--repair: a label image's surface is made closed and oriented; repair it in a second convert");
-        return run_convert_labels(in, out, convert_labels, label_surface, quiet);
+        return run_convert_labels(in, out, convert_labels, contours, quiet);
       }
-      if (!convert_labels.empty()) throw io::InputError("--label: only for a label image (.nii, .nii.gz)");
+      pipeline::refuse_label_options(convert_labels, in);
+      if (contours) throw io::InputError("--contours: only for a label image");
       return run_convert(in, out, repairs, superior, quiet);
     }
     if (*distance) return run_distance(surface_path, points_path, distance_out, threads);
-    if (*compare) return run_compare(predicted_path, reference_path, compare_out, compare_options, quiet);
+    if (*compare) {
+      compare_labels.face = io::parse_face(compare_face, "--face");
+      if (!io::is_label_image_path(predicted_path) && !io::is_label_image_path(reference_path))
+        pipeline::refuse_label_options(compare_labels, reference_path);
+      return run_compare(predicted_path, reference_path, compare_out, compare_options, compare_labels, quiet);
+    }
     if (*registration) return run_register(reg);
     if (*fitting) return pipeline::run_fit(fit);
     if (*predicting) return pipeline::run_predict(pred);

@@ -334,9 +334,30 @@ void check_target(const RegisterTarget& t) {
 
 }  // namespace
 
-RegisterTarget load_target(const std::string& path, const std::string& axes_code, const std::vector<std::string>& repairs) {
+RegisterTarget load_target(const std::string& path, const std::string& axes_code, const std::vector<std::string>& repairs,
+                           const LabelInput& labels) {
   RegisterTarget t;
   t.path = path;
+  if (io::is_label_image_path(path)) {
+    if (!repairs.empty()) throw io::InputError(path + ": a label image's surface is made closed and oriented; it takes no repair");
+    const io::LabelImage image = io::read_label_image(path);
+    if (!axes_code.empty() && axes_code != image.frame)
+      throw io::InputError(path + ": a label image's world frame is " + image.frame + "; the axes code " + axes_code + " contradicts it");
+    t.axes_code = image.frame;
+    t.axes = axes_from_code(t.axes_code, path);
+    t.surface = label_image_surface(image, labels);
+    const io::SliceContours contours = label_image_contours(image, labels);
+    t.contours = registration::contour_stack(contours, t.surface);
+    for (const auto& n : image.notes) t.notes.push_back("read: " + n);
+    t.notes.push_back("label image: surface of " + std::to_string(t.surface.triangles.size()) + " triangles (face " +
+                      io::face_name(labels.face) + "), " + std::to_string(contours.contours.size()) + " contours (" +
+                      std::to_string(contours.specks) + " specks dropped), " + std::to_string(t.contours->contour.size()) +
+                      " contour points on it");
+    if (!t.contours->found) throw io::InputError(path + ": its contours cannot be matched: " + t.contours->why_not);
+    check_target(t);
+    return t;
+  }
+  refuse_label_options(labels, path);
   if (!axes_code.empty()) {
     t.axes = axes_from_code(axes_code, "--target-axes");
     t.axes_code = axes_code;
@@ -459,7 +480,8 @@ RegisterResult register_template(const RegisterInputs& in, const RegisterOptions
   r.match_levels = refine_to(diaphragm, opt.match_vertices);
   r.match_vertices = int(diaphragm.vertices.size());
   const registration::SurfaceDistance target_distance(S.surface);
-  if (opt.detect_slices) r.slices = registration::detect_slices(S.surface, opt.slices);
+  if (S.contours) r.slices = *S.contours;
+  else if (opt.detect_slices) r.slices = registration::detect_slices(S.surface, opt.slices);
   r.timings.target_query_s = seconds_since(t0);
   t0 = std::chrono::steady_clock::now();
   registration::RigidOptions rigid = opt.rigid;
@@ -657,7 +679,8 @@ json registration_json(const RegisterInputs& in, const RegisterOptions& opt, con
                    {"rms_history_mm", r.nonrigid.rms_history},
                    {"rejected", r.nonrigid.rejected}};
   const registration::SliceStack& stack = r.slices;
-  j["slices"] = {{"detected", opt.detect_slices},
+  j["slices"] = {{"detected", opt.detect_slices && !in.target.contours},
+                 {"from_label_contours", bool(in.target.contours)},
                  {"found", stack.found},
                  {"why_not", stack.found || !opt.detect_slices ? "" : stack.why_not},
                  {"terrace_share", stack.terrace_share}};

@@ -22,10 +22,12 @@
 #include "io/surface.hpp"
 #include "io/validate.hpp"
 #include "pipeline/compare.hpp"
+#include "pipeline/labels.hpp"
 #include "pipeline/scene.hpp"
 #include "registration/carry.hpp"
 #include "registration/nonrigid.hpp"
 #include "registration/rigid.hpp"
+#include "registration/slices.hpp"
 #include "registration/transform.hpp"
 
 namespace phrenic::pipeline {
@@ -66,6 +68,8 @@ struct RegisterTarget {
   std::optional<registration::AnatomicalAxes> axes;
   std::string axes_code;
   std::vector<std::string> notes;              // what reading and the repairs did
+  // A label image's contours, for the part `surface` holds: matched instead of a detected stack.
+  std::optional<registration::SliceStack> contours;
 };
 
 struct RegisterInputs {
@@ -92,8 +96,11 @@ RegisterTemplate template_from_surface(const io::Surface& surface, const std::st
 // and repeated faces (repeats would hide the target's boundary), then applies `repairs` (the
 // `phrenic convert --repair` list; thoracic-face uses the target's superior axis).
 // io::InputError for an unusable file, no triangle of positive area, or all points on a line.
+// A label image (NIfTI, or a slice stack's .json) is taken as `labels` says: its surface (or face)
+// is the target, its contours the stack it is matched through; its frame is RAS, so axes_code
+// must be RAS or empty, and repairs empty.
 RegisterTarget load_target(const std::string& path, const std::string& axes_code = "",
-                           const std::vector<std::string>& repairs = {});
+                           const std::vector<std::string>& repairs = {}, const LabelInput& labels = {});
 RegisterTarget target_from_surface(const io::Surface& surface, const std::string& name,
                                    const std::string& axes_code = "");
 

@@ -8,6 +8,7 @@
 #include <stdexcept>
 
 #include "mesh/topology.hpp"
+#include "registration/distance.hpp"
 
 namespace phrenic::registration {
 namespace {
@@ -264,6 +265,62 @@ SliceStack detect_slices(const io::Surface& surface, const SliceOptions& o) {
     if (other.found && (!best.found || other.spacing_mm > best.spacing_mm)) best = std::move(other);
   }
   return best;
+}
+
+SliceStack contour_stack(const io::SliceContours& contours, const io::Surface& surface, double contour_step_mm) {
+  if (!(contour_step_mm > 0)) throw std::invalid_argument("contour_stack: contour_step_mm must be > 0");
+  SliceStack stack;
+  stack.direction = contours.normal;
+  stack.spacing_mm = contours.slice_spacing_mm;
+  stack.levels = contours.heights;
+  stack.flat_angle_deg = SliceOptions().flat_angle_deg;
+  if (surface.triangles.empty() || contours.contours.empty()) {
+    stack.why_not = surface.triangles.empty() ? "the surface has no triangle" : "there is no contour";
+    return stack;
+  }
+  // each polygon in pieces of at most contour_step_mm: the point nearest the piece's middle
+  for (const io::Contour& c : contours.contours) {
+    const size_t n = c.points.size();
+    double perimeter = 0;
+    for (size_t a = 0; a < n; ++a) perimeter += (c.points[(a + 1) % n] - c.points[a]).norm();
+    const int pieces = std::max(1, int(std::ceil(perimeter / contour_step_mm)));
+    const double length = perimeter / pieces;
+    double along = 0;
+    int next = 0;   // the piece whose middle comes next
+    for (size_t a = 0; a < n && next < pieces; ++a) {
+      const double step = (c.points[(a + 1) % n] - c.points[a]).norm();
+      while (next < pieces && along + step >= (next + 0.5) * length) {
+        stack.contour.push_back({c.points[a], c.normals[a], length});
+        ++next;
+      }
+      along += step;
+    }
+  }
+  // kept where the surface is
+  std::vector<Vector3d> points;
+  for (const ContourPoint& p : stack.contour) points.push_back(p.point);
+  const SurfaceDistance distance(surface);
+  const std::vector<Closest> closest = distance.closest_all(points);
+  std::vector<ContourPoint> kept;
+  const double reach = std::max(stack.spacing_mm, 1e-9);
+  for (size_t k = 0; k < closest.size(); ++k)
+    if (closest[k].distance <= reach && !closest[k].on_boundary) kept.push_back(stack.contour[k]);
+  stack.contour = std::move(kept);
+  if (stack.contour.empty()) {
+    stack.why_not = "no contour point lies on the surface";
+    return stack;
+  }
+  // the rim crossings: the boundary edges cut by the slice planes
+  const Vector3d& d = stack.direction;
+  for (const auto& edge : mesh::boundary_edges(surface.triangles)) {
+    const Vector3d &a = surface.vertices[size_t(edge[0])], &b = surface.vertices[size_t(edge[1])];
+    const double ha = d.dot(a), hb = d.dot(b);
+    const auto lo = std::lower_bound(stack.levels.begin(), stack.levels.end(), std::min(ha, hb));
+    for (auto it = lo; it != stack.levels.end() && *it <= std::max(ha, hb); ++it)
+      if ((ha < *it) != (hb < *it)) stack.rim_crossings.push_back(a + (b - a) * ((*it - ha) / (hb - ha)));
+  }
+  stack.found = true;
+  return stack;
 }
 
 }  // namespace phrenic::registration

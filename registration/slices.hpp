@@ -29,6 +29,7 @@
 #include <string>
 #include <vector>
 
+#include "io/label_contours.hpp"
 #include "io/surface.hpp"
 
 namespace phrenic::registration {
@@ -65,5 +66,14 @@ struct SliceStack {
 // The slice stack of `surface`, or found = false with why_not. Throws std::invalid_argument for
 // options out of range.
 SliceStack detect_slices(const io::Surface& surface, const SliceOptions& options = {});
+
+// A slice stack from contours known on the slices themselves (a label image's,
+// io/label_contours.hpp), for the part of the organ that `surface` holds (a label surface, or its
+// superior or inferior face). A contour point is kept when its closest point on `surface` lies
+// within one slice spacing and off its boundary, so a face's stack leaves the rest of the organ
+// out. The terraces are the slices; the rim crossings are where the boundary of `surface`
+// crosses the slice planes. Each polygon is cut into pieces of at most contour_step_mm, one point
+// each. found = false, with why_not, when no point is kept.
+SliceStack contour_stack(const io::SliceContours& contours, const io::Surface& surface, double contour_step_mm = 2);
 
 }  // namespace phrenic::registration

@@ -51,3 +51,11 @@ add_executable(test_render test_render.cpp)
 target_include_directories(test_render SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(test_render PRIVATE phrenic_report GTest::gtest_main ${OpenCV_LIBS})
 gtest_discover_tests(test_render DISCOVERY_TIMEOUT 60)
+
+# Label images beyond NIfTI: contours, faces, slice stacks (written here with OpenCV).
+add_executable(test_labels test_labels.cpp)
+target_include_directories(test_labels SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(test_labels PRIVATE phrenic_pipeline GTest::gtest_main ${OpenCV_LIBS})
+target_compile_definitions(test_labels PRIVATE PHRENIC_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data" PHRENIC_EXE="$<TARGET_FILE:phrenic>")
+add_dependencies(test_labels phrenic)
+gtest_discover_tests(test_labels DISCOVERY_TIMEOUT 60)

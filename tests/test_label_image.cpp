@@ -16,6 +16,7 @@
 #include "io/label_image.hpp"
 #include "io/label_surface.hpp"
 #include "mesh/topology.hpp"
+#include "label_fixtures.hpp"
 #include "test_util.hpp"
 
 namespace fs = std::filesystem;
@@ -183,50 +184,22 @@ TEST(LabelImage, TheRealLungMaskHasItsVolume) {
 
 // ---- surfaces from labels -------------------------------------------------------------------------
 
-namespace {
-
-// An ellipsoid of semi-axes `semi` (mm, along the grid's axes) rasterised (voxel centres inside are 1)
-// on a grid with spacing h and a rotated, shifted frame; its centre (grid mm) in the notes.
-io::LabelImage rasterised_ellipsoid(const Eigen::Vector3d& h, const Eigen::Vector3d& semi, const Eigen::Matrix4d& frame) {
-  io::LabelImage im;
-  im.path = "ball";
-  for (int a = 0; a < 3; ++a) im.size[a] = std::int64_t(std::ceil((2 * semi.maxCoeff() + 8) / h[a]));
-  im.spacing = h;
-  im.voxel_to_world = frame;
-  im.voxel_to_world.topLeftCorner<3, 3>() = frame.topLeftCorner<3, 3>() * h.asDiagonal();
-  im.labels.assign(std::size_t(im.size[0] * im.size[1] * im.size[2]), 0);
-  const Eigen::Vector3d centre = 0.5 * Eigen::Vector3d(double(im.size[0] - 1) * h[0], double(im.size[1] - 1) * h[1], double(im.size[2] - 1) * h[2]) +
-                                 Eigen::Vector3d(0.31, -0.17, 0.23);
-  for (std::int64_t k = 0; k < im.size[2]; ++k)
-    for (std::int64_t j = 0; j < im.size[1]; ++j)
-      for (std::int64_t i = 0; i < im.size[0]; ++i)
-        if ((Eigen::Vector3d(double(i) * h[0], double(j) * h[1], double(k) * h[2]) - centre).cwiseQuotient(semi).norm() < 1)
-          im.labels[std::size_t(i + im.size[0] * (j + im.size[1] * k))] = 1;
-  im.notes.push_back(std::to_string(centre.x()) + " " + std::to_string(centre.y()) + " " + std::to_string(centre.z()));
-  return im;
-}
-
-}  // namespace
 
 TEST(LabelSurface, AnAnalyticBallAtIsotropicAndAnisotropicVoxels) {
   const double r = 20;
-  Eigen::Matrix4d frame = Eigen::Matrix4d::Identity();
-  frame.topLeftCorner<3, 3>() = Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
-  frame.topRightCorner<3, 1>() = Eigen::Vector3d(-30, 12, 100);
+  test::Ellipsoid ball{Eigen::Vector3d::Constant(r)};
+  ball.frame.topLeftCorner<3, 3>() = Eigen::AngleAxisd(0.4, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix();
+  ball.frame.topRightCorner<3, 1>() = Eigen::Vector3d(-30, 12, 100);
   for (const Eigen::Vector3d& h : {Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(2.5, 1, 1)}) {
     SCOPED_TRACE(h.transpose());
-    const io::LabelImage im = rasterised_ellipsoid(h, Eigen::Vector3d::Constant(r), frame);
-    std::istringstream c(im.notes.back());
-    Eigen::Vector3d centre;
-    c >> centre.x() >> centre.y() >> centre.z();
-    const Eigen::Vector3d world_centre = (frame * Eigen::Vector4d(centre.x(), centre.y(), centre.z(), 1)).head<3>();
+    const io::LabelImage im = test::rasterise(ball, h);
     const auto t0 = std::chrono::steady_clock::now();
     const io::Surface s = io::label_surface(im);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     ASSERT_GT(s.triangles.size(), 100u);
     double sum2 = 0, worst = 0;
     for (const auto& v : s.vertices) {
-      const double d = std::abs((v - world_centre).norm() - r);
+      const double d = ball.distance(v);
       sum2 += d * d;
       worst = std::max(worst, d);
     }
@@ -246,29 +219,21 @@ TEST(LabelSurface, AnAnalyticBallAtIsotropicAndAnisotropicVoxels) {
 // above only; an ellipsoid of other curvatures (radii of curvature 6.5 to 40 mm) is judged here
 // against the same bounds.
 TEST(LabelSurface, AHeldOutEllipsoid) {
-  const Eigen::Vector3d semi(22, 16, 11);
-  Eigen::Matrix4d frame = Eigen::Matrix4d::Identity();
-  frame.topLeftCorner<3, 3>() = Eigen::AngleAxisd(-0.7, Eigen::Vector3d(0, 1, 2).normalized()).toRotationMatrix();
-  frame.topRightCorner<3, 1>() = Eigen::Vector3d(5, -60, 40);
-  const Eigen::Matrix3d R = frame.topLeftCorner<3, 3>();
+  test::Ellipsoid e{Eigen::Vector3d(22, 16, 11)};
+  e.frame.topLeftCorner<3, 3>() = Eigen::AngleAxisd(-0.7, Eigen::Vector3d(0, 1, 2).normalized()).toRotationMatrix();
+  e.frame.topRightCorner<3, 1>() = Eigen::Vector3d(5, -60, 40);
   for (const Eigen::Vector3d& h : {Eigen::Vector3d(1, 1, 1), Eigen::Vector3d(1, 1, 2.5)}) {
     SCOPED_TRACE(h.transpose());
-    const io::LabelImage im = rasterised_ellipsoid(h, semi, frame);
-    std::istringstream c(im.notes.back());
-    Eigen::Vector3d centre;
-    c >> centre.x() >> centre.y() >> centre.z();
+    const io::LabelImage im = test::rasterise(e, h);
     const io::Surface s = io::label_surface(im);
     double sum2 = 0, worst = 0;
     for (const auto& v : s.vertices) {
-      // first-order distance to the ellipsoid: (F − 1) / |∇F|, F = |q / semi|, in the grid's frame
-      const Eigen::Vector3d q = R.transpose() * (v - frame.topRightCorner<3, 1>()) - centre;
-      const double F = q.cwiseQuotient(semi).norm();
-      const double d = std::abs(F - 1) / (q.cwiseQuotient(semi.cwiseProduct(semi)) / F).norm();
+      const double d = e.distance(v);
       sum2 += d * d;
       worst = std::max(worst, d);
     }
     const double rms = std::sqrt(sum2 / double(s.vertices.size()));
-    const double volume = phrenic::mesh::signed_volume(s.vertices, s.triangles), exact = 4.0 / 3 * M_PI * semi.prod();
+    const double volume = phrenic::mesh::signed_volume(s.vertices, s.triangles), exact = 4.0 / 3 * M_PI * e.semi.prod();
     std::cout << "ellipsoid 22 x 16 x 11 mm at " << h.transpose() << " mm: " << s.vertices.size() << " vertices, rms " << rms
               << " mm, max " << worst << " mm, volume " << (volume / exact - 1) * 100 << " %\n";
     const double voxel = h.maxCoeff();
