@@ -787,7 +787,7 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
     surface = closest_pairs(m, shape, target_distance, target_normals, options, hints);
     if (!stacked) return;
     surface.across = slices.direction;
-    slab_pairs(surface, m, shape.vertices, target, slices);
+    if (!slices.smooth_surface) slab_pairs(surface, m, shape.vertices, target, slices);
     contours = contour_pairs(m, shape, slices, options, weight_per_mm, surface.signed_normals);
     crossings = crossing_pairs(m, shape.vertices, slices, options, crossing_share);
   };

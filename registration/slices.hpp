@@ -57,7 +57,10 @@ struct SliceStack {
   std::vector<double> levels;       // terrace heights along direction (mm), ascending
   double terrace_share = 0;         // of the footprint along direction
   double flat_angle_deg = 0;        // how far from the direction a terrace's normal may lie (the options')
-  std::vector<ContourPoint> contour;   // on the planes between the slices
+  std::vector<ContourPoint> contour;   // on the planes between the slices (contour_stack: on the slices)
+  // The target surface is smooth (a label image's, contour_stack), not a staircase: its closest
+  // points are matched beside the contours, not replaced by terrace pairs.
+  bool smooth_surface = false;
   // Where the boundary crosses the same planes: points on the organ's rim (elsewhere the rim's
   // height is only known to a slice).
   std::vector<Eigen::Vector3d> rim_crossings;
@@ -71,9 +74,9 @@ SliceStack detect_slices(const io::Surface& surface, const SliceOptions& options
 // io/label_contours.hpp), for the part of the organ that `surface` holds (a label surface, or its
 // superior or inferior face). A contour point is kept when its closest point on `surface` lies
 // within one slice spacing and off its boundary, so a face's stack leaves the rest of the organ
-// out. The terraces are the slices; the rim crossings are where the boundary of `surface`
-// crosses the slice planes. Each polygon is cut into pieces of at most contour_step_mm, one point
-// each. found = false, with why_not, when no point is kept.
+// out. The stack's smooth_surface is set: the surface's closest points are matched beside the
+// contours, and its rim by the rim pairs (no rim crossings). The terraces are the slices. Each
+// polygon is cut into pieces of at most contour_step_mm, one point each. found = false, with why_not, when no point is kept.
 SliceStack contour_stack(const io::SliceContours& contours, const io::Surface& surface, double contour_step_mm = 2);
 
 }  // namespace phrenic::registration

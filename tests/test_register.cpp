@@ -11,6 +11,8 @@
 #include <nlohmann/json.hpp>
 #include <random>
 
+#include <nifti2_io.h>
+
 #include "io/lml.hpp"
 #include "io/pml.hpp"
 #include "io/surface_io.hpp"
@@ -1032,4 +1034,112 @@ TEST(RegisterStage, SameBitsForAnyThreadCount) {
   ASSERT_EQ(runs[0].size(), runs[1].size());
   for (size_t i = 0; i < runs[0].size(); ++i)
     for (int k = 0; k < 3; ++k) EXPECT_EQ(test::bits(runs[0][i][k]), test::bits(runs[1][i][k])) << i;
+}
+
+// ---- a label volume as the target ------------------------------------------------------------
+
+namespace {
+
+// The double dome deformed along the vertical by up to `largest_mm` (two bumps and a slow wave),
+// then tilted by 10° and moved: a vertical field keeps the deformed dome a height field, so the
+// solid under it can be rasterised exactly.
+struct VerticalTruth {
+  Matrix3d rotation = Eigen::AngleAxisd(10 * M_PI / 180, Vector3d(1, 2, 0).normalized()).toRotationMatrix();
+  Vector3d translation{40, -30, 120};
+  double amplitude = 1;
+  double lift(double x, double y) const {
+    auto bump = [&](double cx, double cy, double sigma) { return std::exp(-((x - cx) * (x - cx) + (y - cy) * (y - cy)) / (2 * sigma * sigma)); };
+    return amplitude * (14 * bump(30, -20, 35) - 10 * bump(-45, 30, 30) + 3 * std::sin(x / 65));
+  }
+  Vector3d apply(const Vector3d& x) const { return rotation * Vector3d(x.x(), x.y(), x.z() + lift(x.x(), x.y())) + translation; }
+};
+
+// The solid between the deformed dome and a floor 20 mm below z = 0, over its ellipse, on a
+// `spacing` mm grid in the dome's frame, written as NIfTI with the truth's motion as its qform.
+std::string write_dome_volume(const fs::path& path, const VerticalTruth& truth, double spacing) {
+  const Vector3d origin(-146, -106, -24);
+  const std::int64_t n[3] = {std::int64_t(292 / spacing) + 1, std::int64_t(212 / spacing) + 1, std::int64_t(110 / spacing) + 1};
+  const std::int64_t dims[8] = {3, n[0], n[1], n[2], 1, 1, 1, 1};
+  nifti_image* im = nifti_make_new_nim(dims, DT_UINT8, 1);
+  im->dx = im->dy = im->dz = im->pixdim[1] = im->pixdim[2] = im->pixdim[3] = spacing;
+  im->xyz_units = NIFTI_UNITS_MM;
+  im->qform_code = NIFTI_XFORM_SCANNER_ANAT;
+  const Eigen::Quaterniond q(truth.rotation);
+  const Vector3d offset = truth.rotation * origin + truth.translation;
+  im->quatern_b = q.x();
+  im->quatern_c = q.y();
+  im->quatern_d = q.z();
+  im->qoffset_x = offset.x();
+  im->qoffset_y = offset.y();
+  im->qoffset_z = offset.z();
+  im->qfac = 1;
+  im->qto_xyz = nifti_quatern_to_dmat44(im->quatern_b, im->quatern_c, im->quatern_d, im->qoffset_x, im->qoffset_y, im->qoffset_z,
+                                        im->dx, im->dy, im->dz, im->qfac);
+  auto* v = static_cast<std::uint8_t*>(im->data);
+  for (std::int64_t k = 0; k < n[2]; ++k)
+    for (std::int64_t j = 0; j < n[1]; ++j)
+      for (std::int64_t i = 0; i < n[0]; ++i) {
+        const Vector3d p = origin + spacing * Vector3d(double(i), double(j), double(k));
+        const bool in = (p.x() / 140) * (p.x() / 140) + (p.y() / 100) * (p.y() / 100) <= 1 && p.z() >= -20 &&
+                        p.z() <= dome_height(p.x(), p.y()) + truth.lift(p.x(), p.y());
+        v[i + n[0] * (j + n[1] * k)] = in ? 1 : 0;
+      }
+  nifti_set_filenames(im, path.string().c_str(), 0, 1);
+  nifti_image_write(im);
+  nifti_image_free(im);
+  return path.string();
+}
+
+}  // namespace
+
+// The issue: registered onto a label volume's contours, the template recovers the ground truth at
+// least as well as onto the mesh made from that volume (its superior face, the same surface the
+// contour target is built on). 2 mm voxels on an oblique grid, deformations of 8 and 20 mm.
+TEST(RegisterLabels, ThroughContoursAtLeastAsWellAsThroughTheMesh) {
+  const fs::path dir = fresh_dir("register-labels");
+  const io::Surface templ = dome_mesh(10);
+  for (double largest : {8.0, 20.0}) {
+    VerticalTruth truth;
+    double most = 0;
+    for (const auto& x : templ.vertices) most = std::max(most, std::abs(truth.lift(x.x(), x.y())));
+    truth.amplitude = largest / most;
+    const std::string image = write_dome_volume(dir / ("dome-" + std::to_string(int(largest)) + ".nii.gz"), truth, 2);
+    pipeline::LabelInput labels;
+    labels.face = io::Face::Superior;
+    pipeline::RegisterInputs through_contours, through_mesh;
+    through_contours.templ = through_mesh.templ = pipeline::template_from_surface(templ, "template.vtp");
+    // the dome's frame in RAS terms (as a template's declared axes make it): superior +z, left −x
+    through_contours.templ.axes = through_mesh.templ.axes = registration::AnatomicalAxes{Vector3d::UnitZ(), -Vector3d::UnitX()};
+    through_contours.target = pipeline::load_target(image, "", {}, labels);
+    ASSERT_TRUE(through_contours.target.contours && through_contours.target.contours->found);
+    through_mesh.target = pipeline::target_from_surface(through_contours.target.surface, "face.vtp", "RAS");
+    double error[2] = {0, 0}, worst[2] = {0, 0};
+    int k = 0;
+    for (const pipeline::RegisterInputs* in : {&through_contours, &through_mesh}) {
+      const pipeline::RegisterResult r = pipeline::register_template(*in);
+      EXPECT_TRUE(r.ok);
+      EXPECT_EQ(r.flipped_triangles, 0);
+      for (size_t i = 0; i < templ.vertices.size(); ++i) {
+        const double e = (r.positions[i] - truth.apply(templ.vertices[i])).norm();
+        error[k] += e / double(templ.vertices.size());
+        worst[k] = std::max(worst[k], e);
+      }
+      if (k == 0) {
+        EXPECT_TRUE(r.slices.found);
+        EXPECT_GT(r.nonrigid.contour_pairs, 0.8 * r.nonrigid.contour_points);
+      } else {
+        EXPECT_FALSE(r.slices.found);
+      }
+      ++k;
+    }
+    std::cout << "[ label volume, up to " << largest << " mm ] vertex error through the contours mean " << error[0] << " max " << worst[0]
+              << " mm; through the mesh mean " << error[1] << " max " << worst[1] << " mm ("
+              << through_contours.target.contours->contour.size() << " contour points)\n";
+    EXPECT_LE(error[0], error[1]) << largest;
+    // RegisterStage's bar at 8 mm; at 20 mm this vertical field's slide along the domes' slopes
+    // is what neither target shows (2.31 / 2.50 mm, issue 16)
+    if (largest == 8.0) {
+      EXPECT_LT(error[0], 2.0);
+    }
+  }
 }
