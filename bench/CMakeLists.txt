@@ -18,3 +18,7 @@ target_compile_definitions(bench_convergence PRIVATE PHRENIC_SAMPLES="${PROJECT_
 add_executable(bench_fit bench_fit.cpp)
 target_link_libraries(bench_fit PRIVATE phrenic_pipeline)
 target_compile_definitions(bench_fit PRIVATE PHRENIC_SAMPLES="${PROJECT_SOURCE_DIR}/samples")
+
+add_executable(bench_labels bench_labels.cpp)
+target_link_libraries(bench_labels PRIVATE phrenic_io)
+target_compile_definitions(bench_labels PRIVATE PHRENIC_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")

@@ -47,6 +47,16 @@ std::vector<double> numbers(const nlohmann::json& j, const std::string& key, siz
   return out;
 }
 
+nlohmann::json read_sidecar(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw InputError(path + ": cannot open the slice stack's sidecar");
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception& e) {
+    throw InputError(path + ": not a JSON sidecar: " + e.what());
+  }
+}
+
 std::string number(double x) {
   std::ostringstream s;
   s << x;
@@ -57,14 +67,7 @@ std::string number(double x) {
 
 LabelImage read_slice_stack(const std::string& sidecar) {
   cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);   // our errors name the file
-  std::ifstream in(sidecar);
-  if (!in) throw InputError(sidecar + ": cannot open the slice stack's sidecar");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(sidecar + ": not a JSON sidecar: " + e.what());
-  }
+  const nlohmann::json j = read_sidecar(sidecar);
   if (!j.is_object()) throw InputError(sidecar + ": a slice stack's sidecar is a JSON object");
   static const std::vector<std::string> known = {"files", "file", "pixel_spacing_mm", "slice_spacing_mm", "slice_positions_mm",
                                                  "origin_mm", "row_direction", "column_direction", "frame"};
@@ -159,6 +162,18 @@ LabelImage read_slice_stack(const std::string& sidecar) {
     for (int y = 0; y < m.rows; ++y)
       for (int x = 0; x < m.cols; ++x) out.labels[v++] = m.depth() == CV_8U ? m.at<std::uint8_t>(y, x) : m.at<std::uint16_t>(y, x);
   return out;
+}
+
+std::vector<std::string> label_image_files(const std::string& path) {
+  if (is_nifti_path(path)) return {path};
+  const nlohmann::json j = read_sidecar(path);
+  std::vector<std::string> files = {path};
+  const std::filesystem::path folder = std::filesystem::path(path).parent_path();
+  if (j.is_object() && j.contains("file") && j["file"].is_string()) files.push_back((folder / j["file"].get<std::string>()).string());
+  if (j.is_object() && j.contains("files") && j["files"].is_array())
+    for (const auto& f : j["files"])
+      if (f.is_string()) files.push_back((folder / f.get<std::string>()).string());
+  return files;
 }
 
 LabelImage read_label_image(const std::string& path) {

@@ -11,6 +11,7 @@
 // An LPS stack is turned into RAS (x and y negated), the frame of every label image here.
 #pragma once
 #include <string>
+#include <vector>
 
 #include "io/label_image.hpp"
 
@@ -21,6 +22,10 @@ namespace phrenic::io {
 // differs from the first's, a zero, negative or non-finite spacing, slice positions that are not
 // increasing and evenly spaced, directions that are not unit and orthogonal.
 LabelImage read_slice_stack(const std::string& sidecar);
+
+// The files a label image is read from: the NIfTI file itself, or the sidecar and its slices' files
+// (what a cache must hash). InputError as read_slice_stack for an unreadable sidecar.
+std::vector<std::string> label_image_files(const std::string& path);
 
 // A label image from either form: NIfTI (.nii, .nii.gz) or a slice stack's sidecar (.json).
 LabelImage read_label_image(const std::string& path);

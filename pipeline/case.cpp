@@ -1,6 +1,7 @@
 #include "pipeline/case.hpp"
 
 #include <filesystem>
+#include <cmath>
 #include <map>
 #include <set>
 
@@ -37,10 +38,39 @@ std::string axes_key(const YamlReader& in, const YAML::Node& node, const std::st
 
 CaseSurface surface_key(const YamlReader& in, const YAML::Node& node, const std::string& key, const fs::path& folder) {
   if (node.IsScalar()) in.fail(node, key, "expected a map: {surface: FILE, axes: CODE, units: mm, repairs: [...]}");
-  in.keys(node, key, {"surface", "axes", "units", "repairs"});
+  in.keys(node, key, {"surface", "axes", "units", "repairs", "labels", "face", "face_pieces"});
   CaseSurface s;
-  if (!node["surface"]) in.fail(node, key + ".surface", "required (the surface file)");
+  if (!node["surface"]) in.fail(node, key + ".surface", "required (the surface file, or a label image)");
   s.path = file_key(in, node["surface"], key + ".surface", folder);
+  if (io::is_label_image_path(s.path)) {
+    // a label image: its frame is RAS (io/label_image.hpp), its unit mm; labels and face say what is taken
+    for (const char* k : {"units", "repairs"})
+      if (node[k]) in.fail(node[k], key + "." + k, "a label image's surface is in mm and made closed; it takes no " + std::string(k));
+    s.axes = node["axes"] ? axes_key(in, node["axes"], key + ".axes") : "RAS";
+    if (s.axes != "RAS") in.fail(node["axes"], key + ".axes", "a label image's world frame is RAS, not " + s.axes);
+    if (const YAML::Node l = node["labels"]) {
+      const auto label = [&](const YAML::Node& n, const std::string& where) {
+        const double v = in.number(n, where, -2147483648.0, 2147483647.0);
+        if (v != std::floor(v)) in.fail(n, where, "expected a whole number (a label)");
+        s.labels.labels.push_back(int(v));
+      };
+      if (l.IsScalar()) label(l, key + ".labels");
+      else if (l.IsSequence())
+        for (size_t i = 0; i < l.size(); ++i) label(l[i], key + ".labels[" + std::to_string(i) + "]");
+      else in.fail(l, key + ".labels", "expected a label or a list of labels");
+    }
+    if (const YAML::Node f = node["face"]) {
+      try {
+        s.labels.face = io::parse_face(in.text(f, key + ".face"), key + ".face");
+      } catch (const io::InputError& e) {
+        in.fail(f, key + ".face", "expected superior, inferior or all");
+      }
+    }
+    s.labels.face_pieces = in.integer(node, key, "face_pieces", 0, 0, 1000);
+    return s;
+  }
+  for (const char* k : {"labels", "face", "face_pieces"})
+    if (node[k]) in.fail(node[k], key + "." + k, "only for a label image (.nii, .nii.gz, a slice stack's .json)");
   if (!node["axes"]) in.fail(node, key + ".axes", "required: the surface's axes code, e.g. LPS (+x left, +y posterior, +z superior)");
   s.axes = axes_key(in, node["axes"], key + ".axes");
   if (const YAML::Node u = node["units"]) {
@@ -209,6 +239,7 @@ CaseSpec load_case(const std::string& path) {
 
   // The axes must match the surfaces before any stage runs.
   auto check_axes = [&](const CaseSurface& s, const char* key) {
+    if (io::is_label_image_path(s.path)) return;   // its frame is its header's
     try {
       check_dome_faces_superior(s.path, s.axes, key);
     } catch (const io::InputError& e) {
@@ -219,7 +250,10 @@ CaseSpec load_case(const std::string& path) {
   if (c.reference) check_axes(*c.reference, "reference.axes");
 
   auto surface_json = [](const CaseSurface& s) {
-    return nlohmann::json{{"surface", s.path}, {"axes", s.axes}, {"scale_to_mm", s.scale_to_mm}, {"repairs", s.repairs}};
+    nlohmann::json j{{"surface", s.path}, {"axes", s.axes}, {"scale_to_mm", s.scale_to_mm}, {"repairs", s.repairs}};
+    if (io::is_label_image_path(s.path))
+      j["label_image"] = {{"labels", s.labels.labels}, {"face", io::face_name(s.labels.face)}, {"face_pieces", s.labels.face_pieces}};
+    return j;
   };
   nlohmann::json& e = c.effective;
   e["name"] = c.name;

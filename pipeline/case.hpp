@@ -10,6 +10,8 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+
+#include "pipeline/labels.hpp"
 #include <vector>
 
 namespace phrenic::pipeline {
@@ -20,6 +22,7 @@ struct CaseSurface {
   std::string axes;                    // an axes code (LSA, LPS, RAS...): its +x +y +z
   double scale_to_mm = 1;              // units: mm 1, cm 10, m 1000
   std::vector<std::string> repairs;    // as `phrenic convert --repair`
+  LabelInput labels;                   // a label image (NIfTI, a slice stack's .json): labels, face
 };
 
 enum class Calibration { None, DeltaV, Measures, Reference };

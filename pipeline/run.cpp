@@ -108,7 +108,7 @@ std::vector<std::string> repairs_of(const CaseSurface& s) {
   return r;
 }
 
-RegisterTarget load_case_surface(const CaseSurface& s) { return load_target(s.path, s.axes, repairs_of(s)); }
+RegisterTarget load_case_surface(const CaseSurface& s) { return load_target(s.path, s.axes, repairs_of(s), s.labels); }
 
 json check_surface(const CaseSurface& s) {
   const RegisterTarget t = load_case_surface(s);
@@ -139,12 +139,20 @@ LoadedScene case_scene(const CaseSpec& c, LoadedScene scene, const json& fit) {
   return scene;
 }
 
+// A surface's SHA-256; a slice stack's: of its sidecar's and its slices' hashes.
+std::string surface_hash(const std::string& path) {
+  if (!io::is_label_image_path(path) || io::is_nifti_path(path)) return sha256_file(path);
+  std::string all;
+  for (const auto& f : io::label_image_files(path)) all += sha256_file(f) + "\n";
+  return sha256_text(all);
+}
+
 // Every input file's SHA-256, by the name the case gives it.
 json input_hashes(const CaseSpec& c, const RegisterTemplate& t) {
   json h;
   h["case"] = sha256_file(c.path);
-  h["patient"] = sha256_file(c.patient.path);
-  if (c.reference) h["reference"] = sha256_file(c.reference->path);
+  h["patient"] = surface_hash(c.patient.path);
+  if (c.reference) h["reference"] = surface_hash(c.reference->path);
   h["template"] = sha256_file(c.template_scene);
   if (t.scene) h["template_geometry"] = sha256_file(t.scene->geometry_path);
   if (!t.lml_path.empty()) h["template_loads"] = sha256_file(t.lml_path);

@@ -36,12 +36,12 @@ struct Ellipsoid {
   }
 };
 
-// The ellipsoid rasterised on a grid of spacing h (voxel centres inside are label 1), 4 mm of
-// margin each side; its centre is put off the voxel centres.
+// The ellipsoid rasterised on a grid of spacing h (voxel centres inside are label 1): a cube of
+// 2 × the largest semi-axis + 8 mm; its centre is put off the voxel centres.
 inline io::LabelImage rasterise(Ellipsoid& e, const Eigen::Vector3d& h) {
   io::LabelImage im;
   im.path = "ellipsoid";
-  for (int a = 0; a < 3; ++a) im.size[a] = std::int64_t(std::ceil((2 * e.semi[a] + 8) / h[a]));
+  for (int a = 0; a < 3; ++a) im.size[a] = std::int64_t(std::ceil((2 * e.semi.maxCoeff() + 8) / h[a]));   // a cube of grid
   im.spacing = h;
   im.voxel_to_world = e.frame;
   im.voxel_to_world.topLeftCorner<3, 3>() = e.frame.topLeftCorner<3, 3>() * h.asDiagonal();

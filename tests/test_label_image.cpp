@@ -166,7 +166,7 @@ TEST(LabelImage, CheckReportsTheLabelsAndRefusesAnAbsentOne) {
   EXPECT_FALSE(j["labels"].contains("0"));
   const test::CliRun absent = test::run_cli("check " + path + " --label 7", dir);
   EXPECT_EQ(absent.status, 2);
-  EXPECT_NE(absent.err.find("ball.nii.gz: --label 7: absent from the image (labels present: 0, 3)"), std::string::npos) << absent.err;
+  EXPECT_NE(absent.err.find("ball.nii.gz: label 7: absent from the image (labels present: 0, 3)"), std::string::npos) << absent.err;
   const test::CliRun truncated = test::run_cli("check " + (dir / "nowhere.nii.gz").string(), dir);
   EXPECT_EQ(truncated.status, 2);
   EXPECT_EQ(std::count(truncated.err.begin(), truncated.err.end(), '\n'), 1) << truncated.err;   // one error: line

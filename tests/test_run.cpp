@@ -132,6 +132,23 @@ TEST(CaseFile, OutOfRangeAndInconsistentValuesAreRefused) {
   EXPECT_NE(units.err.find("patient.units: expected mm, cm or m"), std::string::npos) << units.err;
 }
 
+// A label image as the patient: its frame is RAS and its keys are its own; a surface takes none of them.
+TEST(CaseFile, ALabelImagesKeysAreChecked) {
+  const std::string mask = std::string(PHRENIC_TEST_DATA) + "/lung-masks/case_01_exp_mask.nii.gz";
+  const std::string on_image = std::regex_replace(kMinimal, std::regex("  surface: [^\n]*\n  axes: LSA\n"), "  surface: " + mask + "\n  axes: LPS\n");
+  ASSERT_NE(on_image, kMinimal);
+  Refused r = run_refused(on_image, "image-axes");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("patient.axes: a label image's world frame is RAS, not LPS"), std::string::npos) << r.err;
+  EXPECT_FALSE(r.stage_ran);
+  r = run_refused(std::regex_replace(on_image, std::regex("axes: LPS"), "face: upper"), "image-face");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("patient.face: expected superior, inferior or all"), std::string::npos) << r.err;
+  r = run_refused(std::regex_replace(kMinimal, std::regex("  axes: LSA\n"), "  axes: LSA\n  face: inferior\n"), "surface-face");
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("patient.face: only for a label image"), std::string::npos) << r.err;
+}
+
 // ---- the twin: a known answer -------------------------------------------------------------------
 
 // The twin's surfaces are what tests/make_twin_case.cpp writes, byte for byte.
