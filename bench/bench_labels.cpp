@@ -3,7 +3,7 @@
 // The volume is a real lung mask (tests/data, or the NIfTI file given) resampled by nearest
 // neighbour onto 512 x 512 x 300 voxels over the same extent, so its boundary is a real one at
 // CT resolution. Prints each step's wall time, the sizes and the peak memory (getrusage).
-//   bench_labels [MASK.nii.gz] [--facet-size MM --facet-distance MM]
+//   bench_labels [MASK.nii.gz] [--adaptivity A]
 #include <sys/resource.h>
 
 #include <chrono>
@@ -36,13 +36,13 @@ int run(int argc, char** argv) {
   for (int a = 1; a < argc; ++a) {
     const std::string arg = argv[a];
     if (arg == "--help" || arg == "-h") {
-      std::cout << "usage: bench_labels [MASK.nii.gz] [--facet-size MM] [--facet-distance MM]\n"
+      std::cout << "usage: bench_labels [MASK.nii.gz] [--adaptivity A]\n"
                    "A lung mask resampled to 512 x 512 x 300 voxels, then its contours and its surface, timed.\n"
                    "Exit status: 0, or 2 for a bad argument or an unreadable mask.\n";
       return 0;
     }
-    if ((arg == "--facet-size" || arg == "--facet-distance") && a + 1 < argc) {
-      (arg == "--facet-size" ? surface.facet_size_mm : surface.facet_distance_mm) = std::stod(argv[++a]);
+    if (arg == "--adaptivity" && a + 1 < argc) {
+      surface.adaptivity = std::stod(argv[++a]);
     } else if (!arg.empty() && arg[0] != '-') {
       mask = arg;
     } else {

@@ -1,7 +1,7 @@
 add_library(phrenic_io
   label_image.cpp
   label_surface.cpp
-  label_surface_cgal.cpp
+  label_surface_vdb.cpp
   label_contours.cpp
   slice_stack.cpp
   pml.cpp
@@ -24,8 +24,13 @@ add_library(phrenic_io
   validate_cgal.cpp
   repair_cgal.cpp
 )
-# OpenCV (imgproc: contours; imgcodecs: slice stacks) privately, like nifticlib and CGAL.
+# OpenCV (imgproc: contours; imgcodecs: slice stacks) privately, like nifticlib and CGAL; OpenVDB
+# (Debian's libopenvdb-dev, found by hand: its FindOpenVDB.cmake wants Houdini-era variables) for
+# the label surface, in label_surface_vdb.cpp only.
+find_library(OPENVDB_LIBRARY openvdb REQUIRED)
+find_package(TBB REQUIRED)
+find_package(Imath REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 target_include_directories(phrenic_io PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(phrenic_io SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(phrenic_io PUBLIC phrenic_mesh Eigen3::Eigen PRIVATE pugixml nlohmann_json::nlohmann_json assimp::assimp CGAL::CGAL phrenic_nifti2 ${OpenCV_LIBS})
+target_link_libraries(phrenic_io PUBLIC phrenic_mesh Eigen3::Eigen PRIVATE pugixml nlohmann_json::nlohmann_json assimp::assimp CGAL::CGAL phrenic_nifti2 ${OpenCV_LIBS} ${OPENVDB_LIBRARY} TBB::tbb Imath::Imath)

@@ -1,4 +1,4 @@
-// The faces of a label surface (the meshing itself is label_surface_cgal.cpp).
+// The faces of a label surface (the meshing itself is label_surface_vdb.cpp).
 #include "io/label_surface.hpp"
 
 #include "io/errors.hpp"

@@ -1,5 +1,5 @@
 // A surface from a label image: the boundary of the chosen labels, smooth and closed, through
-// CGAL's Mesh_3 on the image's (Gaussian-smoothed) indicator of those labels, iso-value ½.
+// OpenVDB's volumeToMesh on the image's (Gaussian-smoothed) indicator of those labels, iso-value ½.
 #pragma once
 #include <string>
 #include <vector>
@@ -12,8 +12,7 @@ namespace phrenic::io {
 struct LabelSurfaceOptions {
   std::vector<int> labels;          // the labels inside; empty: every label but 0
   double smoothing_mm = -1;         // σ of the Gaussian on the indicator; < 0: 0.5 × the smallest spacing
-  double facet_size_mm = 0;         // Mesh_3's facet size; 0: 1.5 × the smallest spacing
-  double facet_distance_mm = 0;     // Mesh_3's facet distance; 0: 0.1 × the smallest spacing
+  double adaptivity = 0;            // OpenVDB's, [0, 1]: 0 a vertex in every crossed cell, more merges flat parts
 };
 
 // Which part of a label surface is wanted: all of it, or the part facing superior (+z, in RAS and

@@ -46,14 +46,47 @@ std::vector<int> facing_triangles(const std::vector<Vec3>& x, const std::vector<
         raise({i, j}, (1 - u - v) * d.dot(a) + u * d.dot(b) + v * d.dot(c));
       }
   }
+  // the normals (area-weighted), averaged with their edge neighbours'
+  std::vector<std::vector<int>> neighbours(tris.size());   // across each edge
+  {
+    const EdgeTable et = edge_table(tris);
+    for (const auto& e : et.edges)
+      for (int u = e.first; u < e.first + e.count; ++u)
+        for (int w = e.first; w < e.first + e.count; ++w)
+          if (u != w) neighbours[size_t(et.uses[size_t(u)].face)].push_back(et.uses[size_t(w)].face);
+  }
+  std::vector<Vec3> normal(tris.size());
+  for (size_t f = 0; f < tris.size(); ++f) normal[f] = (x[tris[f][1]] - x[tris[f][0]]).cross(x[tris[f][2]] - x[tris[f][0]]);
+  if (o.smoothing_steps > 0) {
+    std::vector<Vec3> next(tris.size());
+    for (int step = 0; step < o.smoothing_steps; ++step) {
+      for (size_t f = 0; f < tris.size(); ++f) {
+        next[f] = normal[f];
+        for (int g : neighbours[f]) next[f] += normal[size_t(g)];
+      }
+      normal.swap(next);
+    }
+  }
   const double min_cos = std::cos(o.max_angle_deg * M_PI / 180);
   std::vector<char> keep(tris.size(), 0);
   for (size_t f = 0; f < tris.size(); ++f) {
     const Vec3 &a = x[tris[f][0]], &b = x[tris[f][1]], &c = x[tris[f][2]];
-    const Vec3 n = (b - a).cross(c - a);
+    const Vec3& n = normal[f];
     if (!(n.norm() > 0) || n.dot(d) < min_cos * n.norm()) continue;
     const Vec3 g = (a + b + c) / 3;
-    keep[f] = d.dot(g) >= top[key(g)] - o.depth_cells * cell;
+    // a triangle sloped by θ spans cell · tan θ of height over one cell: that much more is allowed
+    const double cos = n.dot(d) / n.norm(), tan = std::sqrt(std::max(0.0, 1 - cos * cos)) / cos;
+    keep[f] = d.dot(g) >= top[key(g)] - (o.depth_cells + tan) * cell;
+  }
+  // a closing (grown, then shrunk, by closing_rings rings of neighbours): cracks narrower than twice
+  // that are filled, the rest of the boundary is where it was
+  for (int ring = 0; ring < 2 * o.closing_rings; ++ring) {
+    const bool grow = ring < o.closing_rings;
+    std::vector<char> next = keep;
+    for (size_t f = 0; f < tris.size(); ++f)
+      for (int g : neighbours[f])
+        if (grow ? keep[size_t(g)] && !keep[f] : !keep[size_t(g)] && keep[f]) next[f] = grow ? 1 : 0;
+    keep.swap(next);
   }
   // the pieces of the kept triangles, and their areas
   std::vector<Tri> kept;

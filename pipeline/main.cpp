@@ -102,8 +102,7 @@ void add_label_options(CLI::App* app, pipeline::LabelInput& in, std::string& fac
   app->add_option(p + "label", in.labels, "a label image: the labels inside (comma-separated; default: every label but 0)")->delimiter(',');
   app->add_option(p + "face", face, "a label image: superior or inferior, the part of its surface facing that way (a lung mask's inferior face is the diaphragm's upper face)");
   app->add_option(p + "face-pieces", in.face_pieces, "a label image's face: keep its N largest pieces (default 0: all; a lung mask's bases: 2)");
-  app->add_option(p + "facet-size", in.surface.facet_size_mm, "a label image's surface: Mesh_3's facet size, mm (default 2 x the smallest spacing)");
-  app->add_option(p + "facet-distance", in.surface.facet_distance_mm, "a label image's surface: Mesh_3's facet distance, mm (default 0.25 x the smallest spacing)");
+  app->add_option(p + "adaptivity", in.surface.adaptivity, "a label image's surface: OpenVDB's adaptivity, 0 to 1 (default 0: a vertex in every crossed voxel; more: fewer triangles on flat parts)");
   app->add_option(p + "smoothing", in.surface.smoothing_mm, "a label image's surface: the Gaussian's sigma on the labels, mm (default 0.5 x the smallest spacing)");
   app->add_option(p + "min-contour-area", in.contours.min_area_mm2, "a label image's contours: smaller polygons are specks, dropped and counted, mm² (default 4 pixels)");
 }

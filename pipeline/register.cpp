@@ -590,6 +590,12 @@ RegisterResult register_template(const RegisterInputs& in, const RegisterOptions
     else if (ratio < 0.5 || ratio > 2)
       r.warnings.push_back("closed part '" + name + "': volume ×" + fmt(ratio) + " (" + fmt(v0) + " → " + fmt(v1) + " mm³)");
   }
+  // The target must be reached: a registered diaphragm whose target lies on average farther from
+  // it than max_target_mean_mm has not matched it (RegisterOptions).
+  const double reach = r.residuals.reference_to_predicted.area_weighted.mean;
+  if (!(reach <= opt.max_target_mean_mm))
+    r.failures.push_back("the registered diaphragm does not reach its target: the target lies " + fmt(reach) +
+                         " mm from it on average (more than " + fmt(opt.max_target_mean_mm) + " mm)");
   r.timings.quality_s = seconds_since(t0);
   r.ok = r.failures.empty();
   r.timings.total_s = seconds_since(start);

@@ -119,6 +119,11 @@ struct RegisterOptions {
   // for the statistics and keeps them from dominating the run time.
   CompareOptions residuals;
   bool self_intersections = true;              // count them before and after (the costliest check)
+  // The registered model is rejected when the target lies farther than this from it on average
+  // (area-weighted, target → registered): a sanity bound on a match that missed, not an accuracy
+  // target (the authors' MRI diaphragm lies 4.2 mm from the 252-particle trunk's, 1.7 mm from the
+  // 643-particle one's; the BodyParts3D thoracic face 12.2 mm, a lung base 10.2 mm).
+  double max_target_mean_mm = 8;
   int threads = 0;                             // 0: every core
 
   RegisterOptions() {

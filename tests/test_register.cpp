@@ -905,11 +905,17 @@ TEST(RegisterStage, TheTrunkOntoTheMriDiaphragmRebuiltFromSlices) {
   EXPECT_LT(a_to.rms, b_to.rms);
 }
 
-TEST(RegisterCli, TheTrunkOntoTheBodyParts3DThoracicFace) {
-  const nlohmann::json j = trunk_onto("bodyparts3d", "--target " + std::string(PHRENIC_TEST_DATA) +
-                                                         "/bodyparts3d/diaphragm_FMA13295.obj --target-axes LPS "
-                                                         "--target-repair weld,drop-degenerate,thoracic-face");
-  ASSERT_FALSE(j.is_null());
+// Another person's diaphragm, cut: the 252-particle trunk does not reach it (the target lies 12.2 mm
+// from it on average), so the model is rejected (exit 1) and only registration.json is written.
+TEST(RegisterCli, TheTrunkOntoTheBodyParts3DThoracicFaceIsRejected) {
+  const fs::path dir = fresh_dir("phrenic-register-bodyparts3d");
+  const CliRun reg = cli("register --template " + samples("trunk-paper.yaml") + " --target " + std::string(PHRENIC_TEST_DATA) +
+                             "/bodyparts3d/diaphragm_FMA13295.obj --target-axes LPS --target-repair weld,drop-degenerate,thoracic-face --out " +
+                             (dir / "out").string(),
+                         dir);
+  EXPECT_EQ(reg.status, 1) << reg.err;
+  EXPECT_NE(reg.err.find("the registered diaphragm does not reach its target: the target lies 12."), std::string::npos) << reg.err;
+  EXPECT_EQ(test::file_names((dir / "out").string()), std::vector<std::string>{"registration.json"});
 }
 
 TEST(RegisterCli, PrintsTheReportWithoutOut) {
@@ -1117,6 +1123,8 @@ TEST(RegisterLabels, ThroughContoursAtLeastAsWellAsThroughTheMesh) {
     int k = 0;
     for (const pipeline::RegisterInputs* in : {&through_contours, &through_mesh}) {
       const pipeline::RegisterResult r = pipeline::register_template(*in);
+      std::cout << (k == 0 ? "contours" : "mesh") << ": rigid rms " << r.rigid.rms_mm << " mm, global stage " << r.nonrigid.global_model
+                << " (" << r.nonrigid.rim_pairs_at_start << " of " << r.nonrigid.rim_vertices << " rim vertices paired)\n";
       EXPECT_TRUE(r.ok);
       EXPECT_EQ(r.flipped_triangles, 0);
       for (size_t i = 0; i < templ.vertices.size(); ++i) {
@@ -1137,9 +1145,41 @@ TEST(RegisterLabels, ThroughContoursAtLeastAsWellAsThroughTheMesh) {
               << through_contours.target.contours->contour.size() << " contour points)\n";
     EXPECT_LE(error[0], error[1]) << largest;
     // RegisterStage's bar at 8 mm; at 20 mm this vertical field's slide along the domes' slopes
-    // is what neither target shows (2.31 / 2.50 mm, issue 16)
+    // is what neither target shows (2.32 / 2.43 mm, issue 16)
     if (largest == 8.0) {
       EXPECT_LT(error[0], 2.0);
     }
   }
+}
+
+// A registration that misses its target is rejected, not returned as a model: the bound's
+// mechanism on the ground truth (a bound of 0.01 mm is missed, the default 8 mm is not), and the
+// real lung base (docs/labels.md: the template slides off the two domes).
+TEST(RegisterLabels, AMatchThatMissesItsTargetIsRejected) {
+  const io::Surface templ = dome_mesh(10);
+  const Truth truth = truth_for(templ, 8);
+  pipeline::RegisterInputs in;
+  in.templ = pipeline::template_from_surface(templ, "template.vtp");
+  in.target = pipeline::target_from_surface(make_target(Target::Clean, truth), "target.vtp");
+  pipeline::RegisterOptions options;
+  options.self_intersections = false;
+  EXPECT_TRUE(pipeline::register_template(in, options).ok);
+  options.max_target_mean_mm = 0.01;
+  const pipeline::RegisterResult missed = pipeline::register_template(in, options);
+  EXPECT_FALSE(missed.ok);
+  ASSERT_EQ(missed.failures.size(), 1u);
+  EXPECT_NE(missed.failures[0].find("does not reach its target"), std::string::npos) << missed.failures[0];
+
+  pipeline::RegisterInputs lungs;
+  lungs.templ = pipeline::load_template(samples("trunk-healthy.yaml"));
+  pipeline::LabelInput base;
+  base.face = io::Face::Inferior;
+  base.face_pieces = 2;
+  lungs.target = pipeline::load_target(std::string(PHRENIC_TEST_DATA) + "/lung-masks/case_01_exp_mask.nii.gz", "", {}, base);
+  pipeline::RegisterOptions quick;
+  quick.self_intersections = false;
+  const pipeline::RegisterResult r = pipeline::register_template(lungs, quick);
+  EXPECT_FALSE(r.ok);
+  std::cout << "onto case 01's expiration base: target -> registered mean " << r.residuals.reference_to_predicted.area_weighted.mean
+            << " mm, p95 " << r.residuals.reference_to_predicted.area_weighted.p95 << " mm; " << r.flipped_triangles << " flipped\n";
 }

@@ -6,7 +6,7 @@ packages=(
   libeigen3-dev libyaml-cpp-dev libpugixml-dev nlohmann-json3-dev libcli11-dev
   libgtest-dev libcgal-dev libgmp-dev libmpfr-dev libboost-dev libassimp-dev
   libceres-dev
-  libopencv-dev libssl-dev libjs-chart.js libjs-three libnifti2-dev
+  libopencv-dev libssl-dev libjs-chart.js libjs-three libnifti2-dev libopenvdb-dev libtbb-dev
   chromium
 )
 missing=()
