@@ -22,3 +22,12 @@ target_compile_definitions(bench_fit PRIVATE PHRENIC_SAMPLES="${PROJECT_SOURCE_D
 add_executable(bench_labels bench_labels.cpp)
 target_link_libraries(bench_labels PRIVATE phrenic_io)
 target_compile_definitions(bench_labels PRIVATE PHRENIC_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data")
+
+# The registration's ground-truth suite over real shapes (issue 16); its --quick form is a test.
+add_executable(bench_register_truth bench_register_truth.cpp)
+target_link_libraries(bench_register_truth PRIVATE phrenic_pipeline)
+target_compile_definitions(bench_register_truth PRIVATE PHRENIC_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/data"
+                                                         PHRENIC_SAMPLES="${PROJECT_SOURCE_DIR}/samples")
+if(PHRENIC_BUILD_TESTS)
+  add_test(NAME RegisterTruth.QuickSuite COMMAND bench_register_truth --quick)
+endif()

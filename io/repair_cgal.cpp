@@ -55,6 +55,7 @@
 #include <CGAL/Surface_mesh.h>
 
 #include <algorithm>
+#include <limits>
 #include <cmath>
 #include <memory>
 #include <stdexcept>
@@ -63,6 +64,7 @@
 #include "io/cgal_mesh.hpp"
 #include "io/errors.hpp"
 #include "io/validate.hpp"
+#include "mesh/facing.hpp"
 
 namespace phrenic::io {
 namespace {
@@ -657,13 +659,18 @@ std::vector<std::string> repair(Surface& s, const RepairOptions& o) {
     apply_flips(w, ori.flip);
     if (ori.flipped > 0) prep += "flipped " + plural(ori.flipped, "face", "faces") + " to face outward, ";
     const int total = int(w.triangles.size());
+    // the faces whose own normal points superior (mesh/facing.hpp with no smoothing, no closing
+    // and no visibility test: the per-face rule this repair has always used)
+    mesh::FacingOptions per_face;
+    per_face.max_angle_deg = 90;
+    per_face.smoothing_steps = 0;
+    per_face.closing_rings = 0;
+    per_face.depth_cells = std::numeric_limits<double>::infinity();
+    per_face.min_piece_share = 0;
     std::vector<char> keep(w.triangles.size(), 0);
-    int selected = 0;
-    for (std::size_t f = 0; f < w.triangles.size(); ++f)
-      if (face_normal(w, w.triangles[f]).dot(sup) > 0) {
-        keep[f] = 1;
-        ++selected;
-      }
+    const std::vector<int> facing = mesh::facing_triangles(w.vertices, w.triangles, sup, per_face);
+    for (int f : facing) keep[std::size_t(f)] = 1;
+    const int selected = int(facing.size());
     keep_faces(w, keep);
     remove_unused_vertices(w);
     int components = 0, kept = 0;

@@ -21,6 +21,7 @@ std::vector<int> facing_triangles(const std::vector<Vec3>& x, const std::vector<
     for (int c = 0; c < 3; ++c) edges.push_back((x[t[c]] - x[t[(c + 1) % 3]]).norm());
   std::nth_element(edges.begin(), edges.begin() + edges.size() / 2, edges.end());
   const double cell = std::max(edges[edges.size() / 2], 1e-9);
+  const bool visibility = std::isfinite(o.depth_cells);   // an infinite depth: no visibility test
   // the height map: per cell, the greatest height along d of the surface over it
   std::map<std::pair<long, long>, double> top;
   const auto key = [&](const Vec3& p) { return std::pair<long, long>(long(std::floor(p.dot(e1) / cell)), long(std::floor(p.dot(e2) / cell))); };
@@ -29,6 +30,7 @@ std::vector<int> facing_triangles(const std::vector<Vec3>& x, const std::vector<
     if (!fresh && h > it->second) it->second = h;
   };
   for (const Tri& t : tris) {
+    if (!visibility) break;
     const Vec3 &a = x[t[0]], &b = x[t[1]], &c = x[t[2]];
     raise(key((a + b + c) / 3), d.dot(a + b + c) / 3);
     // the cell centres the triangle covers, seen along d, at the triangle's height there
@@ -76,7 +78,7 @@ std::vector<int> facing_triangles(const std::vector<Vec3>& x, const std::vector<
     const Vec3 g = (a + b + c) / 3;
     // a triangle sloped by θ spans cell · tan θ of height over one cell: that much more is allowed
     const double cos = n.dot(d) / n.norm(), tan = std::sqrt(std::max(0.0, 1 - cos * cos)) / cos;
-    keep[f] = d.dot(g) >= top[key(g)] - (o.depth_cells + tan) * cell;
+    keep[f] = !visibility || d.dot(g) >= top[key(g)] - (o.depth_cells + tan) * cell;
   }
   // a closing (grown, then shrunk, by closing_rings rings of neighbours): cracks narrower than twice
   // that are filled, the rest of the boundary is where it was

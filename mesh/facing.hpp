@@ -1,16 +1,13 @@
 // The part of a closed, outward surface that faces a direction: a label surface's superior or
-// inferior face. A lung's base, its inferior face, is the diaphragm's upper face.
-//
-// A triangle belongs to it when its outward normal (averaged over its neighbours, smoothing_steps
-// times, so that a voxel surface's steps do not count) lies within max_angle_deg of the direction and
-// no other part of the surface lies in front of it along the direction (looking back from far
-// along it, the triangle is the first surface met, within depth_cells cells of a height map whose
-// cell is the median edge length, plus the cell · tan θ a triangle sloped by θ spans over a cell).
-// The selection is then closed (grown and shrunk by closing_rings rings of neighbours: a voxel
-// surface's steps leave cracks across a face). Of the connected pieces that remain, those holding less than
-// min_piece_share of the kept area are dropped (specks where the surface wrinkles), and only the
-// max_pieces largest are kept when it is set (a lung mask's two bases, without the lung's face
-// over the heart, which faces down too).
+// inferior face (a lung's base, its inferior face, is the diaphragm's upper face), and the
+// thoracic-face repair's per-face rule. A triangle is kept when
+//  1. its normal, averaged smoothing_steps times with its edge neighbours', lies within
+//     max_angle_deg of the direction;
+//  2. nothing lies in front of it along the direction: on a height map of cells of the median
+//     edge length, within depth_cells cells plus the cell · tan θ its own slope θ spans;
+//  3. after a closing by closing_rings rings (a voxel surface's steps leave cracks), its piece
+//     holds min_piece_share of the area and is among the max_pieces largest.
+// docs/labels.md says how the defaults were set.
 #pragma once
 #include <vector>
 
@@ -22,7 +19,7 @@ struct FacingOptions {
   double max_angle_deg = 70;       // (0, 90]
   int smoothing_steps = 5;         // >= 0: passes of averaging each normal with its edge neighbours
   int closing_rings = 3;           // >= 0: cracks narrower than twice this many triangles are filled
-  double depth_cells = 2;          // > 0
+  double depth_cells = 2;          // > 0; infinite: no visibility test
   double min_piece_share = 0.05;   // [0, 1)
   int max_pieces = 0;              // >= 0; 0: every piece
 };
