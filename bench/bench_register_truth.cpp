@@ -12,8 +12,9 @@
 //    superior axis.
 // Seeds: 1–999 are the tuning set (--tune), 1001 on the reporting set (the default). Say which.
 // Prints one line per cell (shape × target × amplitude): the cases' mean vertex errors (median,
-// 95th percentile, worst), the worst vertex, the matched residual's p95, folds (flipped
-// triangles), rejected models and the time; then the targets, met or not.
+// 95th percentile, worst), the worst vertex, the matched residual's p95, the median case's error
+// along the normal and along the surface, folds (flipped triangles), rejected models and the
+// time; then the targets, met or not.
 //
 //   bench_register_truth [--seeds N] [--tune] [--quick] [--threads N]
 //   --quick: one seed, 10 mm, remeshed and noisy targets only (the test's reduced form); exit 1
@@ -33,6 +34,7 @@
 #include <Eigen/Geometry>
 
 #include "io/errors.hpp"
+#include "mesh/topology.hpp"
 #include "pipeline/register.hpp"
 #include "../tests/twin_surfaces.hpp"
 
@@ -185,6 +187,7 @@ io::Surface make_target(const Shape& shape, const Truth& truth, Kind kind, std::
 
 struct Case {
   double mean = 0, worst = 0, residual_p95 = 0, seconds = 0;
+  double normal = 0, tangential = 0;   // the mean error's parts: along the surface's normal, along the surface
   int flipped = 0;
   bool ok = false, error = false;
 };
@@ -227,8 +230,8 @@ int run(int argc, char** argv) {
   const std::vector<double> amplitudes = quick ? std::vector<double>{10} : std::vector<double>{10, 20};
   const std::uint32_t first_seed = tune ? 1 : 1001;
   std::printf("seeds %u-%u (%s set), %d per cell\n", first_seed, first_seed + unsigned(seeds) - 1, tune ? "tuning" : "reporting", seeds);
-  std::printf("%-26s %-13s %5s %6s | %-28s | %8s %8s | %5s %5s %7s\n", "shape", "target", "field", "cases", "mean vertex error: med p95 worst",
-              "vertex", "res p95", "folds", "rej", "time");
+  std::printf("%-26s %-13s %5s %6s | %-28s | %8s %8s | %-15s | %5s %5s %7s\n", "shape", "target", "field", "cases",
+              "mean vertex error: med p95 worst", "vertex", "res p95", "normal | tangent", "folds", "rej", "time");
   std::vector<double> target_cases;   // mean errors of the cells (≤ 20 mm, remeshed or noisy)
   std::vector<double> residual_p95s;
   int folds_total = 0;
@@ -255,15 +258,22 @@ int run(int argc, char** argv) {
           const auto t0 = std::chrono::steady_clock::now();
           try {
             const pipeline::RegisterResult r = pipeline::register_template(in, options);
+            const std::vector<Vector3d> normals = mesh::vertex_normals(shape.surface.vertices, shape.surface.triangles);
             int n = 0;
             for (size_t i = 0; i < shape.surface.vertices.size(); ++i) {
               if (!covered[i]) continue;
-              const double e = (r.positions[i] - truth.apply(shape.surface.vertices[i])).norm();
+              const Vector3d miss = r.positions[i] - truth.apply(shape.surface.vertices[i]);
+              const double e = miss.norm();
+              const Vector3d up = (truth.rotation * normals[i]).normalized();   // the field's turn of the normal aside
+              c.normal += std::abs(up.dot(miss));
+              c.tangential += (miss - up * up.dot(miss)).norm();
               c.mean += e;
               c.worst = std::max(c.worst, e);
               ++n;
             }
             c.mean /= std::max(1, n);
+            c.normal /= std::max(1, n);
+            c.tangential /= std::max(1, n);
             c.residual_p95 = r.residuals.predicted_to_reference.matched.p95;
             c.flipped = r.flipped_triangles;
             c.ok = r.ok;
@@ -276,13 +286,15 @@ int run(int argc, char** argv) {
           if (quick && !(c.mean <= 10)) guard_broken = true;
           cases.push_back(c);
         }
-        std::vector<double> means, worst, res, secs;
+        std::vector<double> means, worst, res, secs, normal, tangential;
         int folds = 0, rejected = 0;
         for (const Case& c : cases) {
           means.push_back(c.error ? 1e9 : c.mean);
           worst.push_back(c.error ? 1e9 : c.worst);
           res.push_back(c.residual_p95);
           secs.push_back(c.seconds);
+          normal.push_back(c.normal);
+          tangential.push_back(c.tangential);
           folds += c.flipped > 0;
           rejected += !c.ok;
           if ((kind == Kind::Remeshed || kind == Kind::Noisy) && amplitude <= 20) {
@@ -291,10 +303,10 @@ int run(int argc, char** argv) {
           }
         }
         folds_total += folds;
-        std::printf("%-26s %-13s %3.0f mm %6zu | %8.2f %8.2f %8.2f mm | %6.1f mm %6.2f mm | %5d %5d %6.2f s\n", shape.name.c_str(),
-                    kind_name(kind), amplitude, cases.size(), percentile(means, 0.5), percentile(means, 0.95),
+        std::printf("%-26s %-13s %3.0f mm %6zu | %8.2f %8.2f %8.2f mm | %6.1f mm %6.2f mm | %5.2f | %5.2f mm | %5d %5d %6.2f s\n",
+                    shape.name.c_str(), kind_name(kind), amplitude, cases.size(), percentile(means, 0.5), percentile(means, 0.95),
                     *std::max_element(means.begin(), means.end()), *std::max_element(worst.begin(), worst.end()), percentile(res, 0.5),
-                    folds, rejected, percentile(secs, 0.5));
+                    percentile(normal, 0.5), percentile(tangential, 0.5), folds, rejected, percentile(secs, 0.5));
         std::fflush(stdout);
       }
   const double median = percentile(target_cases, 0.5), p95 = percentile(target_cases, 0.95), res95 = percentile(residual_p95s, 0.5);
