@@ -16,7 +16,9 @@
 // along the normal and along the surface, folds (flipped triangles), rejected models and the
 // time; then the targets, met or not.
 //
-//   bench_register_truth [--seeds N] [--tune] [--quick] [--threads N]
+//   bench_register_truth [--seeds N] [--tune] [--quick] [--explain-folds] [--threads N]
+//   --explain-folds: for each case that folds, its first flipped triangles (quality, area, on the
+//   rim or not, how far the elastic stage moved them) on stderr
 //   --quick: one seed, 10 mm, remeshed and noisy targets only (the test's reduced form); exit 1
 //   when a case breaks the guard (mean vertex error over 10 mm: a guard at today's figures, not
 //   the target)
@@ -200,16 +202,17 @@ double percentile(std::vector<double> v, double p) {
 
 int run(int argc, char** argv) {
   int seeds = 5, threads = 0;
-  bool tune = false, quick = false;
+  bool tune = false, quick = false, explain_folds = false;
   for (int a = 1; a < argc; ++a) {
     const std::string arg = argv[a];
     if (arg == "--help" || arg == "-h") {
-      std::cout << "usage: bench_register_truth [--seeds N] [--tune] [--quick] [--threads N]\n"
+      std::cout << "usage: bench_register_truth [--seeds N] [--tune] [--quick] [--explain-folds] [--threads N]\n"
                    "The registration's ground-truth suite over real shapes (see the source's header).\n"
                    "Exit status: 0; 1 when --quick finds a case over its guard; 2 for a bad argument.\n";
       return 0;
     }
     if (arg == "--tune") tune = true;
+    else if (arg == "--explain-folds") explain_folds = true;
     else if (arg == "--quick") quick = true;
     else if ((arg == "--seeds" || arg == "--threads") && a + 1 < argc) {
       const int v = std::atoi(argv[++a]);
@@ -276,6 +279,21 @@ int run(int argc, char** argv) {
             c.tangential /= std::max(1, n);
             c.residual_p95 = r.residuals.predicted_to_reference.matched.p95;
             c.flipped = r.flipped_triangles;
+            if (explain_folds && r.flipped_triangles > 0) {
+              std::fprintf(stderr, "%s, %s, %g mm, seed %u: %d of %zu triangles flipped\n", shape.name.c_str(), kind_name(kind), amplitude, seed,
+                           r.flipped_triangles, shape.surface.triangles.size());
+              std::vector<int> first;
+              pipeline::flipped_triangles(in.templ, r.rigid_positions, r.positions, &first);
+              std::vector<char> rim(shape.surface.vertices.size(), 0);
+              for (const auto& e : mesh::boundary_edges(shape.surface.triangles)) rim[size_t(e[0])] = rim[size_t(e[1])] = 1;
+              for (int f : first) {
+                const auto& t = shape.surface.triangles[size_t(f)];
+                const auto& x = shape.surface.vertices;
+                const double a = area(shape.surface, t), e2 = (x[t[1]] - x[t[0]]).squaredNorm() + (x[t[2]] - x[t[1]]).squaredNorm() + (x[t[0]] - x[t[2]]).squaredNorm();
+                std::fprintf(stderr, "  %s triangle %d: quality %.3f, area %.3f mm2, on the rim %d, moved %.2f mm\n", shape.name.c_str(), f, 4 * std::sqrt(3.0) * a / e2, a,
+                             int(rim[t[0]] || rim[t[1]] || rim[t[2]]), (r.positions[t[0]] - r.rigid_positions[t[0]]).norm());
+              }
+            }
             c.ok = r.ok;
           } catch (const std::exception& e) {
             c.error = true;
