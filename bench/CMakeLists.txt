@@ -31,3 +31,14 @@ target_compile_definitions(bench_register_truth PRIVATE PHRENIC_TEST_DATA="${PRO
 if(PHRENIC_BUILD_TESTS)
   add_test(NAME RegisterTruth.QuickSuite COMMAND bench_register_truth --quick)
 endif()
+
+# Every bench program handles its own arguments: --help exits 0, an unknown one exits 2 with an
+# error line (never an uncaught exception).
+if(PHRENIC_BUILD_TESTS)
+  foreach(program bench_simulate bench_mesh bench_distance bench_register bench_convergence bench_fit bench_labels bench_register_truth)
+    add_test(NAME BenchArguments.${program}Help COMMAND ${program} --help)
+    set_tests_properties(BenchArguments.${program}Help PROPERTIES PASS_REGULAR_EXPRESSION "usage: ${program}")
+    add_test(NAME BenchArguments.${program}Unknown COMMAND ${program} --no-such-option)
+    set_tests_properties(BenchArguments.${program}Unknown PROPERTIES PASS_REGULAR_EXPRESSION "error: ")
+  endforeach()
+endif()

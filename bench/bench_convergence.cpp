@@ -246,7 +246,20 @@ int run(int argc, char** argv) {
     else if (a == "--only" && i + 1 < argc) names = {argv[++i]};
     else if (a == "--until" && i + 1 < argc) until = std::atof(argv[++i]);
     else if (a == "--error-vs-time") error_study = true;
-    else samples = a;
+    else if (a == "--help" || a == "-h") {
+      std::printf("usage: bench_convergence [SAMPLES_DIR] [--max-refine N] [--only NAME] [--full-run REFINE] [--until S] [--error-vs-time]\n"
+                  "The physical samples' convergence with refinement; with --error-vs-time, the error against run time.\n"
+                  "Exit status: 0; 1 when a sample cannot be read or run; 2 for a bad argument.\n");
+      return 0;
+    } else if (!a.empty() && a[0] == '-') {
+      std::fprintf(stderr, "error: unknown argument %s, or its value is missing (see --help)\n", a.c_str());
+      return 2;
+    } else if (!fs::is_directory(a)) {
+      std::fprintf(stderr, "error: %s: not a folder (SAMPLES_DIR holds the samples)\n", a.c_str());
+      return 2;
+    } else {
+      samples = a;
+    }
   }
   if (error_study) {
     error_vs_time(samples, max_refine);

@@ -167,15 +167,20 @@ struct Row {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   std::string file;
   long count = 1000000;
   bool quick = false;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--points") && i + 1 < argc) count = std::atol(argv[++i]);
     else if (!std::strcmp(argv[i], "--quick")) quick = true, count = 200000;
-    else if (argv[i][0] == '-') {
-      std::fprintf(stderr, "usage: bench_distance [SURFACE] [--points N] [--quick]\n");
+    else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
+      std::printf("usage: bench_distance [SURFACE] [--points N] [--quick]\n"
+                  "Exact point-to-surface distance: ours against CGAL's AABB tree, and how ours grows.\n"
+                  "Exit status: 0; 2 for a bad argument.\n");
+      return 0;
+    } else if (argv[i][0] == '-') {
+      std::fprintf(stderr, "error: unknown argument %s; usage: bench_distance [SURFACE] [--points N] [--quick]\n", argv[i]);
       return 2;
     } else file = argv[i];
   }
@@ -312,4 +317,14 @@ int main(int argc, char** argv) {
                 growth_points / s2, s1 / growth_points * 1e9);
   }
   return thread_mismatch == 0 && max_diff < 1e-9 ? 0 : 1;
+}
+
+// Every failure ends in one error line, never an uncaught exception.
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  }
 }

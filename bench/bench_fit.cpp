@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -77,14 +78,14 @@ double quantile(std::vector<double> v, double q) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   int refine = 1, seeds = 5, threads = 0;
   double noise = 0.5;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto next = [&]() -> std::string {
       if (i + 1 >= argc) {
-        std::fprintf(stderr, "bench_fit: %s needs a value\n", a.c_str());
+        std::fprintf(stderr, "error: %s needs a value\n", a.c_str());
         std::exit(2);
       }
       return argv[++i];
@@ -93,9 +94,14 @@ int main(int argc, char** argv) {
     else if (a == "--seeds") seeds = std::atoi(next().c_str());
     else if (a == "--noise") noise = std::atof(next().c_str());
     else if (a == "--threads") threads = std::atoi(next().c_str());
-    else {
-      std::fprintf(stderr, "usage: bench_fit [--refine N] [--seeds K] [--noise MM] [--threads T]\n");
-      return a == "--help" || a == "-h" ? 0 : 2;
+    else if (a == "--help" || a == "-h") {
+      std::printf("usage: bench_fit [--refine N] [--seeds K] [--noise MM] [--threads T]\n"
+                  "Fits on noisy twins: the recovered parameters against the hidden ones, and the time.\n"
+                  "Exit status: 0; 1 when a fit fails to run; 2 for a bad argument.\n");
+      return 0;
+    } else {
+      std::fprintf(stderr, "error: unknown argument %s; usage: bench_fit [--refine N] [--seeds K] [--noise MM] [--threads T]\n", a.c_str());
+      return 2;
     }
   }
   const pipeline::LoadedScene scene = pipeline::load_scene(healthy_at(refine));
@@ -139,4 +145,14 @@ int main(int argc, char** argv) {
               quantile(errors, 0.5), quantile(errors, 1), within, z.size(), quantile(distance, 0.5), quantile(distance, 1), converged,
               seeds, quantile(times, 0.5));
   return 0;
+}
+
+// Every failure ends in one error line, never an uncaught exception.
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  }
 }

@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -60,8 +61,27 @@ double peak_mb() {
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  const long target = argc > 1 ? std::atol(argv[1]) : 1000000;
+int run(int argc, char** argv) {
+  long target = 1000000;
+  if (argc > 2) {
+    std::fprintf(stderr, "error: too many arguments (see --help)\n");
+    return 2;
+  }
+  if (argc == 2) {
+    const std::string a = argv[1];
+    if (a == "--help" || a == "-h") {
+      std::printf("usage: bench_mesh [TRIANGLES]\n"
+                  "Writes a sphere of about TRIANGLES triangles (default 1000000) as STL, then times reading and validating it.\n"
+                  "Exit status: 0; 1 when a stage fails; 2 for a bad argument.\n");
+      return 0;
+    }
+    char* end = nullptr;
+    target = std::strtol(a.c_str(), &end, 10);
+    if (end == a.c_str() || *end != '\0' || target < 8) {
+      std::fprintf(stderr, "error: TRIANGLES: expected a whole number >= 8, got %s\n", a.c_str());
+      return 2;
+    }
+  }
   const fs::path path = fs::temp_directory_path() / "phrenic-bench-sphere.stl";
   {
     const io::Surface sphere = uv_sphere(target, 150);
@@ -105,4 +125,13 @@ int main(int argc, char** argv) {
   (void)quick;
   fs::remove(path);
   return 0;
+}
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  }
 }

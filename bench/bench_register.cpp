@@ -12,6 +12,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <exception>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -141,14 +142,19 @@ void print_row(const Run& r, const Run* base, const std::string& more = "") {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   bool quick = false;
   int threads = 0;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--quick")) quick = true;
     else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = std::atoi(argv[++i]);
-    else {
-      std::fprintf(stderr, "usage: bench_register [--quick] [--threads N]\n");
+    else if (!std::strcmp(argv[i], "--help") || !std::strcmp(argv[i], "-h")) {
+      std::printf("usage: bench_register [--quick] [--threads N]\n"
+                  "The registration stage's time per stage, and how it grows with both sizes.\n"
+                  "Exit status: 0; 2 for a bad argument.\n");
+      return 0;
+    } else {
+      std::fprintf(stderr, "error: unknown argument %s; usage: bench_register [--quick] [--threads N]\n", argv[i]);
       return 2;
     }
   }
@@ -186,4 +192,14 @@ int main(int argc, char** argv) {
     std::fflush(stdout);
   }
   return 0;
+}
+
+// Every failure ends in one error line, never an uncaught exception.
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  }
 }

@@ -71,13 +71,27 @@ sim::Model compile_with(pipeline::LoadedScene scene, double dt) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
+int run(int argc, char** argv) {
   fs::path samples = PHRENIC_SAMPLES;
   bool quick = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
+    if (a == "--help" || a == "-h") {
+      std::printf("usage: bench_simulate [SAMPLES_DIR] [--quick]\n"
+                  "Steps per second of the paper's trunk and its refinements, and error against run time.\n"
+                  "Exit status: 0; 1 when a sample cannot be read or run; 2 for a bad argument.\n");
+      return 0;
+    }
     if (a == "--quick") quick = true;
-    else samples = a;
+    else if (!a.empty() && a[0] == '-') {
+      std::fprintf(stderr, "error: unknown argument %s (see --help)\n", a.c_str());
+      return 2;
+    } else if (!fs::is_directory(a)) {
+      std::fprintf(stderr, "error: %s: not a folder (SAMPLES_DIR holds trunk-paper.yaml)\n", a.c_str());
+      return 2;
+    } else {
+      samples = a;
+    }
   }
   const int max_refine = quick ? 3 : 5;
 
@@ -123,4 +137,13 @@ int main(int argc, char** argv) {
                 ref.wall_s, "", "", ref.delta_V_ml);
   }
   return 0;
+}
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "error: %s\n", e.what());
+    return 1;
+  }
 }
