@@ -16,7 +16,10 @@
 // along the normal and along the surface, folds (flipped triangles), rejected models and the
 // time; then the issue's targets, met or not.
 //
-//   bench_register_truth [--seeds N] [--tune] [--quick] [--explain-folds] [--threads N]
+//   bench_register_truth [--seeds N] [--tune] [--quick] [--issue-cells] [--explain-folds] [--threads N]
+//                        [--global-steps N] [--stiffness A,B,...]
+//   --issue-cells: only the remeshed and noisy targets (the issue's targets' cells)
+//   --global-steps, --stiffness: the register stage's options, for experiments on the tuning seeds
 //   --explain-folds: for each case that folds, its first flipped triangles (quality, area, on the
 //   rim or not, how far the elastic stage moved them) on stderr
 //   --quick: one seed, 10 mm, remeshed and noisy targets only (the test's reduced form); exit 1
@@ -202,17 +205,30 @@ double percentile(std::vector<double> v, double p) {
 
 int run(int argc, char** argv) {
   int seeds = 5, threads = 0;
-  bool tune = false, quick = false, explain_folds = false;
+  bool tune = false, quick = false, explain_folds = false, issue_cells = false;
+  pipeline::RegisterOptions base;   // what the experiments change (--global-steps, --stiffness)
   for (int a = 1; a < argc; ++a) {
     const std::string arg = argv[a];
     if (arg == "--help" || arg == "-h") {
-      std::cout << "usage: bench_register_truth [--seeds N] [--tune] [--quick] [--explain-folds] [--threads N]\n"
+      std::cout << "usage: bench_register_truth [--seeds N] [--tune] [--quick] [--issue-cells] [--explain-folds] [--threads N]\n"
+                   "       [--global-steps N] [--stiffness A,B,...]   (experiments: the register stage's options)\n"
                    "The registration's ground-truth suite over real shapes (see the source's header).\n"
                    "Exit status: 0; 1 when --quick finds a case over its guard; 2 for a bad argument.\n";
       return 0;
     }
     if (arg == "--tune") tune = true;
     else if (arg == "--explain-folds") explain_folds = true;
+    else if (arg == "--issue-cells") issue_cells = true;
+    else if (arg == "--global-steps" && a + 1 < argc) base.nonrigid.global_steps = std::atoi(argv[++a]);
+    else if (arg == "--stiffness" && a + 1 < argc) {
+      base.nonrigid.stiffness.clear();
+      std::string list = argv[++a];
+      for (size_t at = 0; at < list.size();) {
+        const size_t comma = list.find(',', at);
+        base.nonrigid.stiffness.push_back(std::stod(list.substr(at, comma - at)));
+        at = comma == std::string::npos ? list.size() : comma + 1;
+      }
+    }
     else if (arg == "--quick") quick = true;
     else if ((arg == "--seeds" || arg == "--threads") && a + 1 < argc) {
       const int v = std::atoi(argv[++a]);
@@ -228,7 +244,7 @@ int run(int argc, char** argv) {
   }
   if (quick) seeds = 1;
   const std::vector<Shape> shapes = load_shapes();
-  const std::vector<Kind> kinds = quick ? std::vector<Kind>{Kind::Remeshed, Kind::Noisy}
+  const std::vector<Kind> kinds = quick || issue_cells ? std::vector<Kind>{Kind::Remeshed, Kind::Noisy}
                                         : std::vector<Kind>{Kind::Remeshed, Kind::Noisy, Kind::Missing, Kind::Slices};
   const std::vector<double> amplitudes = quick ? std::vector<double>{10} : std::vector<double>{10, 20};
   const std::uint32_t first_seed = tune ? 1 : 1001;
@@ -254,7 +270,7 @@ int run(int argc, char** argv) {
           in.templ.axes = shape.axes;
           in.target = pipeline::target_from_surface(target, "target");
           in.target.axes = registration::AnatomicalAxes{truth.rotation * shape.axes.superior, truth.rotation * shape.axes.left};
-          pipeline::RegisterOptions options;
+          pipeline::RegisterOptions options = base;
           options.self_intersections = false;
           options.threads = threads;
           Case c;
