@@ -18,6 +18,8 @@ io::Surface label_image_surface(const io::LabelImage& image, const LabelInput& i
   io::LabelSurfaceOptions options = in.surface;
   options.labels = in.labels;
   if (in.face_pieces < 0) throw io::InputError("face pieces: expected a count >= 0 (0: all), got " + std::to_string(in.face_pieces));
+  if (!(options.adaptivity >= 0 && options.adaptivity <= 1))
+    throw io::InputError("adaptivity: expected a number in [0, 1], got " + std::to_string(options.adaptivity));
   return io::facing_part(io::label_surface(image, options), in.face, image.path, in.face_pieces);
 }
 

@@ -350,6 +350,9 @@ TEST(SliceStacks, TheCommandLineRefusesBadImagesAndWritesNothing) {
   r = test::run_cli("convert " + real + " " + out + " --face upper", dir);
   EXPECT_EQ(r.status, 2);
   EXPECT_NE(r.err.find("--face: face 'upper'"), std::string::npos) << r.err;
+  r = test::run_cli("convert " + real + " " + out + " --adaptivity 2", dir);
+  EXPECT_EQ(r.status, 2);
+  EXPECT_NE(r.err.find("adaptivity: expected a number in [0, 1]"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir / "out.vtp"));
 }
 
