@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_main.hpp"
 #include "io/surface.hpp"
 #include "pipeline/scene.hpp"
 #include "pipeline/simulate.hpp"
@@ -278,11 +279,4 @@ int run(int argc, char** argv) {
   return 0;
 }
 
-int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "bench_convergence: %s\n", e.what());
-    return 1;
-  }
-}
+int main(int argc, char** argv) { return phrenic::bench::guarded_main(run, argc, argv); }

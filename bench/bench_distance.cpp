@@ -33,6 +33,7 @@
 
 #include <Eigen/Geometry>
 
+#include "bench_main.hpp"
 #include "io/surface_io.hpp"
 #include "registration/cgal_distance.hpp"
 #include "registration/distance.hpp"
@@ -319,12 +320,4 @@ int run(int argc, char** argv) {
   return thread_mismatch == 0 && max_diff < 1e-9 ? 0 : 1;
 }
 
-// Every failure ends in one error line, never an uncaught exception.
-int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
-    return 1;
-  }
-}
+int main(int argc, char** argv) { return phrenic::bench::guarded_main(run, argc, argv); }

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_main.hpp"
 #include "pipeline/compare.hpp"
 #include "pipeline/fit.hpp"
 #include "pipeline/simulate.hpp"
@@ -147,12 +148,4 @@ int run(int argc, char** argv) {
   return 0;
 }
 
-// Every failure ends in one error line, never an uncaught exception.
-int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
-    return 1;
-  }
-}
+int main(int argc, char** argv) { return phrenic::bench::guarded_main(run, argc, argv); }

@@ -11,6 +11,7 @@
 #include <iostream>
 #include <string>
 
+#include "bench_main.hpp"
 #include "io/errors.hpp"
 #include "io/label_contours.hpp"
 #include "io/label_image.hpp"
@@ -84,14 +85,4 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const io::InputError& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return 1;
-  }
-}
+int main(int argc, char** argv) { return phrenic::bench::guarded_main(run, argc, argv); }

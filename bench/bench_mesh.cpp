@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_main.hpp"
 #include "io/surface_io.hpp"
 #include "io/validate.hpp"
 
@@ -127,11 +128,4 @@ int run(int argc, char** argv) {
   return 0;
 }
 
-int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
-    return 1;
-  }
-}
+int main(int argc, char** argv) { return phrenic::bench::guarded_main(run, argc, argv); }

@@ -19,6 +19,7 @@
 
 #include <Eigen/Geometry>
 
+#include "bench_main.hpp"
 #include "pipeline/register.hpp"
 
 using namespace phrenic;
@@ -142,7 +143,7 @@ void print_row(const Run& r, const Run* base, const std::string& more = "") {
 
 }  // namespace
 
-int run(int argc, char** argv) {
+int run_program(int argc, char** argv) {
   bool quick = false;
   int threads = 0;
   for (int i = 1; i < argc; ++i) {
@@ -194,12 +195,4 @@ int run(int argc, char** argv) {
   return 0;
 }
 
-// Every failure ends in one error line, never an uncaught exception.
-int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "error: %s\n", e.what());
-    return 1;
-  }
-}
+int main(int argc, char** argv) { return phrenic::bench::guarded_main(run_program, argc, argv); }

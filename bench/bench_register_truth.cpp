@@ -38,6 +38,7 @@
 
 #include <Eigen/Geometry>
 
+#include "bench_main.hpp"
 #include "io/errors.hpp"
 #include "mesh/topology.hpp"
 #include "pipeline/register.hpp"
@@ -358,14 +359,4 @@ int run(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  try {
-    return run(argc, argv);
-  } catch (const io::InputError& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return 2;
-  } catch (const std::exception& e) {
-    std::cerr << "error: " << e.what() << "\n";
-    return 1;
-  }
-}
+int main(int argc, char** argv) { return phrenic::bench::guarded_main(run, argc, argv); }
