@@ -1,9 +1,13 @@
 // phrenic: the command-line tool. Exit status 0 on success, 2 for bad usage or bad input (one
-// "error:" line naming the file, the place and what was expected), 1 for a failure while running.
+// "error:" line naming the file, the place and what was expected), 1 for a failure while running,
+// 130 / 143 when interrupted by SIGINT / SIGTERM (every --help says so).
 #include <CLI/CLI.hpp>
 #include <Eigen/Geometry>
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <csignal>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -381,7 +385,20 @@ int run_register(const RegisterArgs& a) {
 
 }  // namespace
 
+// SIGINT and SIGTERM end the command at once with 130 / 143 and one error line. What it was
+// writing stays in its hidden .partial-PID file or folder, which the next run into the same place
+// removes (pipeline/files.hpp); nothing half-written takes a final name.
+extern "C" void on_stop_signal(int sig) {
+  static const char interrupted[] = "error: interrupted (SIGINT); nothing half-written was left under a final name\n";
+  static const char terminated[] = "error: terminated (SIGTERM); nothing half-written was left under a final name\n";
+  const ssize_t ignored = sig == SIGINT ? write(2, interrupted, sizeof interrupted - 1) : write(2, terminated, sizeof terminated - 1);
+  (void)ignored;
+  _exit(128 + sig);
+}
+
 int main(int argc, char** argv) {
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
   CLI::App app{"phrenic: patient-specific diaphragm and trunk model"};
   app.require_subcommand(1);
 
@@ -516,6 +533,11 @@ int main(int argc, char** argv) {
   running->add_option("--threads", run_options.threads, "threads (default: the case's; 0: every core)");
   running->add_flag("--quiet", run_options.quiet, "no progress on stderr");
 
+  const std::string exit_codes =
+      "Exit status: 0 success; 1 a failure while running, or a result rejected by its checks; 2 bad usage or bad input "
+      "(one error: line naming the file); 130 / 143 interrupted by SIGINT / SIGTERM.";
+  app.footer(exit_codes);
+  for (CLI::App* sub : app.get_subcommands({})) sub->footer(exit_codes);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

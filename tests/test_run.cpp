@@ -1,6 +1,9 @@
 // phrenic run: the case file's checks, the bundled cases end to end, the cache, the report's
 // numbers against `phrenic compare`, thread-count independence, and report.html in a browser.
 #include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <chrono>
 
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -267,6 +270,39 @@ TEST(RunCase, TheCacheRedoesOnlyWhatAChangedTraceTouches) {
   expect_report_draws(out + "/report.html", dir, {"chart-inspiration", "chart-trace", "chart-apex", "chart-accuracy"});
   // the page forbids every fetch (its Content-Security-Policy)
   EXPECT_NE(html.find("default-src 'none'"), std::string::npos);
+}
+
+// SIGTERM and SIGINT end a run promptly with 143 / 130 and one error line; every stage folder under
+// a final name is a finished one (its stage.json written), the rest stays hidden.
+TEST(Outputs, SigtermAndSigintEndARunPromptlyWithTheirStatus) {
+  const fs::path dir = test::make_temp_dir("run-signal");
+  std::string text = test::read_file(PHRENIC_SAMPLES "/case-twin.yaml");
+  text = std::regex_replace(text, std::regex("twin/"), PHRENIC_SAMPLES "/twin/");
+  text = std::regex_replace(text, std::regex("template: trunk-healthy.yaml"), "template: " PHRENIC_SAMPLES "/trunk-healthy.yaml");
+  const std::string path = write_case(dir, "twin.yaml", text);
+  for (const auto& [signal, status] : {std::pair{"TERM", 143}, std::pair{"INT", 130}}) {
+    SCOPED_TRACE(signal);
+    const fs::path out = dir / (std::string("out-") + signal);
+    const std::string err = (dir / "stderr.txt").string();
+    // started, given 3 s (the twin's run takes about 18), then signalled; the shell reports its status
+    const std::string script = std::string(PHRENIC_EXE) + " run " + path + " --out " + out.string() + " --quiet 2> " + err +
+                               " & pid=$!; sleep 3; kill -" + signal + " $pid; wait $pid; exit $?";
+    const auto t0 = std::chrono::steady_clock::now();
+    const int raw = std::system(("sh -c '" + script + "'").c_str());
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ASSERT_TRUE(WIFEXITED(raw));
+    EXPECT_EQ(WEXITSTATUS(raw), status);
+    EXPECT_LT(seconds, 8);
+    const std::string message = test::read_file(err);
+    EXPECT_NE(message.find(std::string("error: ") + (status == 143 ? "terminated (SIGTERM)" : "interrupted (SIGINT)")), std::string::npos)
+        << message;
+    if (fs::exists(out))
+      for (const auto& entry : fs::directory_iterator(out)) {
+        const std::string name = entry.path().filename().string();
+        if (name[0] == '.' || !entry.is_directory()) continue;
+        EXPECT_TRUE(fs::exists(entry.path() / "stage.json")) << name << " is under its final name without its stage.json";
+      }
+  }
 }
 
 // Any command's hidden output folder that a killed run left (its process gone) is removed by the
