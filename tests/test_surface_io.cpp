@@ -831,6 +831,16 @@ TEST_F(SurfaceIoWrite, UnknownExtensionIsAnInputErrorListingTheFormats) {
   EXPECT_TRUE(files().empty());
 }
 
+// A temporary that a killed writer left (its process gone) is removed by the next write of that
+// file; one whose process lives (this one's parent, say) is left alone.
+TEST_F(SurfaceIoWrite, AKilledWritersTemporaryIsRemovedByTheNextWrite) {
+  test::write_file(path("mesh.obj.tmp-4194302"), "half a mesh");
+  test::write_file(path("mesh.obj.tmp-" + std::to_string(::getppid())), "someone else's");
+  test::write_file(path("other.obj.tmp-4194302"), "another file's");
+  write_surface(path("mesh.obj"), generated());
+  EXPECT_EQ(files(), (std::vector<std::string>{"mesh.obj", "mesh.obj.tmp-" + std::to_string(::getppid()), "other.obj.tmp-4194302"}));
+}
+
 TEST_F(SurfaceIoWrite, FailedWriteLeavesNothing) {
   EXPECT_THROW(write_surface(path("no/such/dir/mesh.obj"), generated()), std::runtime_error);
   EXPECT_TRUE(files().empty());
