@@ -387,8 +387,8 @@ int run_register(const RegisterArgs& a) {
 
 // SIGINT and SIGTERM end the command at once with 130 / 143 and one error line. What it was
 // writing stays in a hidden .partial-PID folder (the next run into the same place removes it,
-// pipeline/files.hpp) or a FILE.tmp-PID file (io/atomic_write.hpp); nothing half-written takes a
-// final name.
+// pipeline/files.hpp) or a FILE.tmp-PID file (the next write of FILE removes it,
+// io/atomic_write.hpp); nothing half-written takes a final name.
 extern "C" void on_stop_signal(int sig) {
   static const char interrupted[] = "error: interrupted (SIGINT); nothing half-written was left under a final name\n";
   static const char terminated[] = "error: terminated (SIGTERM); nothing half-written was left under a final name\n";
