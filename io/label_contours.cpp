@@ -4,6 +4,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <Eigen/Geometry>
+#include <Eigen/LU>
 #include <cmath>
 #include <algorithm>
 #include <limits>
@@ -75,6 +76,11 @@ SliceContours label_contours(const LabelImage& image, const ContourOptions& o) {
   if (out.normal.dot(A.col(2)) < 0) out.normal = -out.normal;
   out.slice_spacing_mm = std::abs(out.normal.dot(A.col(2)));
   const double pixel_area = A.col(0).cross(A.col(1)).norm();   // mm² per pixel
+  // a direction normal to the contour in pixels to one in the slice, in the world: a normal maps
+  // by the inverse transpose of the in-plane axes B (B (BᵀB)⁻¹), not by B (anisotropic pixels)
+  Eigen::Matrix<double, 3, 2> B;
+  B << A.col(0), A.col(1);
+  const Eigen::Matrix<double, 3, 2> to_world_normal = B * (B.transpose() * B).inverse();
   out.min_area_mm2 = o.min_area_mm2 < 0 ? 4 * pixel_area : o.min_area_mm2;
   const int pad = 2 + int(std::ceil(3 * o.smoothing_voxels));
   const int nx = int(image.size[0]), ny = int(image.size[1]);
@@ -132,7 +138,7 @@ SliceContours label_contours(const LabelImage& image, const ContourOptions& o) {
       }
       for (size_t a = 0; a < moved.size(); ++a) {
         contour.points.push_back(image.world(moved[a].x() - pad, moved[a].y() - pad, double(k)));
-        contour.normals.push_back((A.col(0) * dirs[a].x() + A.col(1) * dirs[a].y()).normalized());
+        contour.normals.push_back((to_world_normal * dirs[a]).normalized());
       }
       out.contours.push_back(std::move(contour));
       kept_any = true;

@@ -62,7 +62,7 @@ CaseSurface surface_key(const YamlReader& in, const YAML::Node& node, const std:
     if (const YAML::Node f = node["face"]) {
       try {
         s.labels.face = io::parse_face(in.text(f, key + ".face"), key + ".face");
-      } catch (const io::InputError& e) {
+      } catch (const io::InputError&) {
         in.fail(f, key + ".face", "expected superior, inferior or all");
       }
     }

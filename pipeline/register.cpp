@@ -592,10 +592,13 @@ RegisterResult register_template(const RegisterInputs& in, const RegisterOptions
   }
   // The target must be reached: a registered diaphragm whose target lies on average farther from
   // it than max_target_mean_mm has not matched it (RegisterOptions).
-  const double reach = r.residuals.reference_to_predicted.area_weighted.mean;
-  if (!(reach <= opt.max_target_mean_mm))
-    r.failures.push_back("the registered diaphragm does not reach its target: the target lies " + fmt(reach) +
+  const auto& reach = r.residuals.reference_to_predicted.area_weighted;
+  if (!(reach.mean <= opt.max_target_mean_mm))
+    r.failures.push_back("the registered diaphragm does not reach its target: the target lies " + fmt(reach.mean) +
                          " mm from it on average (more than " + fmt(opt.max_target_mean_mm) + " mm)");
+  else if (!(reach.p95 <= opt.max_target_p95_mm))
+    r.failures.push_back("the registered diaphragm does not reach its target: 5 % of the target lies more than " + fmt(reach.p95) +
+                         " mm from it (more than " + fmt(opt.max_target_p95_mm) + " mm)");
   r.timings.quality_s = seconds_since(t0);
   r.ok = r.failures.empty();
   r.timings.total_s = seconds_since(start);

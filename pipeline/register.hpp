@@ -124,6 +124,10 @@ struct RegisterOptions {
   // target (the authors' MRI diaphragm lies 4.2 mm from the 252-particle trunk's, 1.7 mm from the
   // 643-particle one's; the BodyParts3D thoracic face 12.2 mm, a lung base 10.2 mm).
   double max_target_mean_mm = 8;
+  // ... or when its 95th percentile lies farther than this (the MRI diaphragm: 6.2 / 12.5 mm from
+  // the 643- / 252-particle trunk; a lung base, once its contours' normals were right: 21.1 mm,
+  // with a mean of 7.2 mm under the bound above).
+  double max_target_p95_mm = 15;
   int threads = 0;                             // 0: every core
 
   RegisterOptions() {
