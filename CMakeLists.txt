@@ -11,6 +11,21 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 
 option(PHRENIC_BUILD_TESTS "Build the test suite" ON)
 option(PHRENIC_BUILD_BENCH "Build the benchmark programs" ON)
+# A checked build (docs/robustness.md): AddressSanitizer and UndefinedBehaviorSanitizer, and any
+# report ends the program with a failure. PHRENIC_FUZZ adds the libFuzzer targets of fuzz/ (clang).
+option(PHRENIC_SANITIZE "Build with ASan and UBSan; any report fails" OFF)
+option(PHRENIC_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+if(PHRENIC_SANITIZE OR PHRENIC_FUZZ)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+  add_compile_definitions(PHRENIC_SANITIZE)
+endif()
+if(PHRENIC_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "PHRENIC_FUZZ needs clang (CXX=clang++): libFuzzer is clang's")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(pugixml REQUIRED)
@@ -48,3 +63,6 @@ endif()
 if(PHRENIC_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+# The fuzz harnesses: always built as replay programs that run their corpus as tests; with
+# PHRENIC_FUZZ, also as libFuzzer programs (tools/fuzz.sh).
+add_subdirectory(fuzz)

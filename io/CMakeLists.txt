@@ -1,4 +1,6 @@
 add_library(phrenic_io
+  json_text.cpp
+  input_limits.cpp
   label_image.cpp
   label_surface.cpp
   label_surface_vdb.cpp
@@ -33,4 +35,4 @@ find_package(Imath REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 target_include_directories(phrenic_io PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(phrenic_io SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(phrenic_io PUBLIC phrenic_mesh Eigen3::Eigen PRIVATE pugixml nlohmann_json::nlohmann_json assimp::assimp CGAL::CGAL phrenic_nifti2 ${OpenCV_LIBS} ${OPENVDB_LIBRARY} TBB::tbb Imath::Imath)
+target_link_libraries(phrenic_io PUBLIC phrenic_mesh Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE pugixml assimp::assimp CGAL::CGAL phrenic_nifti2 ${OpenCV_LIBS} ${OPENVDB_LIBRARY} TBB::tbb Imath::Imath)

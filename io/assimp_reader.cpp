@@ -19,6 +19,14 @@
 
 #include "io/errors.hpp"
 
+#ifdef PHRENIC_SANITIZE
+// The checked build's LeakSanitizer ignores leaks inside Debian's assimp 5.2.5, which leaks on some
+// malformed ASCII STL and glTF files it refuses (fuzz/regressions/surface_stl/assimp-leak.stl,
+// surface_gltf/assimp-leak.gltf): its own allocations, freed by no path of its error handling.
+// Here, where assimp is used, so that every program that links it has the rule.
+extern "C" const char* __lsan_default_suppressions() { return "leak:libassimp.so\n"; }
+#endif
+
 namespace phrenic::io::detail {
 
 namespace {

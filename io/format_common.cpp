@@ -5,6 +5,7 @@
 #include <charconv>
 #include <climits>
 #include <cmath>
+#include <limits>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -14,6 +15,7 @@
 
 #include "io/errors.hpp"
 #include "io/formats.hpp"
+#include "io/input_limits.hpp"
 
 namespace phrenic::io::formats {
 
@@ -123,6 +125,7 @@ void require_text(const std::string& path, const std::string& text, const char* 
     fail(path, std::string("byte ") + str(nul) + " is a NUL: binary data, not an ASCII " + format +
                    " file");
   }
+  check_line_lengths(path, text);
 }
 
 void add_fan(Surface& s, const std::vector<int>& polygon) {
@@ -155,7 +158,7 @@ void check_writable(const std::string& path, const Surface& s, bool point_data, 
     }
     if (float32) {
       for (int k = 0; k < 3; ++k) {
-        if (!std::isfinite(static_cast<float>(v[k]))) {
+        if (std::abs(v[k]) > std::numeric_limits<float>::max()) {   // (casting it would be undefined)
           throw std::invalid_argument(path + ": vertex " + str(i) + " coordinate " +
                                       real_text(v[k]) +
                                       " is beyond the float32 range of STL; nothing written");

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "io/formats.hpp"
+#include "io/input_limits.hpp"
 
 namespace phrenic::io::formats {
 
@@ -70,6 +71,8 @@ ReadResult read_off(const std::string& path, const std::string& text) {
       !parse_integer(tokens[first + 1], nf) || nv < 0 || nf < 0 || nv > INT_MAX) {
     fail_line(path, number, "expected the vertex, face and edge counts");
   }
+  check_limit(path + ":" + str(number), "vertex count", std::uint64_t(nv), &Limits::elements);
+  check_limit(path + ":" + str(number), "face count", std::uint64_t(nf), &Limits::elements);
   const auto declared = [&]() {
     return " (line " + str(header_line) + " declares " + std::to_string(nv) + " vertices and " +
            std::to_string(nf) + " faces)";

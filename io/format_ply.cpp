@@ -18,6 +18,7 @@
 
 #include "io/atomic_write.hpp"
 #include "io/formats.hpp"
+#include "io/input_limits.hpp"
 
 namespace phrenic::io::formats {
 
@@ -244,6 +245,7 @@ ReadResult read_ply(const std::string& path, const std::string& text) {
       if (tokens.size() != 3 || !parse_integer(tokens[2], count) || count < 0) {
         fail_line(path, number, "expected 'element NAME COUNT'");
       }
+      check_limit(path + ":" + str(number), "element " + std::string(tokens[1]) + " count", std::uint64_t(count), &Limits::elements);
       elements.push_back({std::string(tokens[1]), static_cast<std::uint64_t>(count), {}, number});
     } else if (keyword == "property") {
       if (elements.empty()) fail_line(path, number, "a property before any element");

@@ -18,6 +18,7 @@
 
 #include "io/atomic_write.hpp"
 #include "io/formats.hpp"
+#include "io/input_limits.hpp"
 
 namespace phrenic::io::formats {
 
@@ -217,6 +218,7 @@ class VtkReader {
     if (!parse_integer(token, n) || n < 0) {
       fail_line(path_, line_, what + ": expected a count, found '" + shown(token) + "'");
     }
+    check_limit(path_ + ":" + std::to_string(line_), what + " count", std::uint64_t(n), &Limits::elements);
     return n;
   }
   void data_type(const std::string& what) {

@@ -7,11 +7,13 @@
 #include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <cstdlib>
 #include <memory>
 #include <sstream>
 
 #include "io/errors.hpp"
+#include "io/input_limits.hpp"
 
 namespace phrenic::io {
 
@@ -81,14 +83,26 @@ LabelImage read_nifti_labels(const std::string& path) {
       throw InputError(path + ": a " + std::to_string(h.ndim) + "-D image with " + std::to_string(volumes) +
                        " volumes; a label image has one (extract the phase first)");
   }
-  // the spacing as the file states it: nifticlib turns a zero or non-finite one into 1 mm
+  // the spacing as the file states it (nifticlib turns a zero or non-finite one into 1 mm), in the
+  // CPU's byte order; an axis past the image's dimensions has none and is given 1
   std::array<double, 3> stated = {h.dx, h.dy, h.dz};
   int version = 0;
   if (void* raw = nifti_read_header(path.c_str(), &version, 0)) {
-    for (int a = 0; a < 3; ++a)
-      stated[a] = version == 2 ? static_cast<nifti_2_header*>(raw)->pixdim[a + 1] : static_cast<nifti_1_header*>(raw)->pixdim[a + 1];
+    const bool swapped = h.byteorder != nifti_short_order();
+    for (int a = 0; a < 3; ++a) {
+      if (version == 2) {
+        double d = static_cast<nifti_2_header*>(raw)->pixdim[a + 1];
+        if (swapped) nifti_swap_8bytes(1, &d);
+        stated[std::size_t(a)] = d;
+      } else {
+        float d = static_cast<nifti_1_header*>(raw)->pixdim[a + 1];
+        if (swapped) nifti_swap_4bytes(1, &d);
+        stated[std::size_t(a)] = d;
+      }
+    }
     free(raw);
   }
+  for (std::int64_t a = std::max<std::int64_t>(1, h.ndim); a < 3; ++a) stated[std::size_t(a)] = 1;
   for (const auto& [d, name] : {std::pair{stated[0], "x"}, {stated[1], "y"}, {stated[2], "z"}})
     if (!(std::isfinite(d) && d > 0)) {
       std::ostringstream out;
@@ -97,18 +111,36 @@ LabelImage read_nifti_labels(const std::string& path) {
     }
   if ((h.scl_slope != 0 && h.scl_slope != 1) || (h.scl_slope != 0 && h.scl_inter != 0))
     throw InputError(path + ": its values are scaled (scl_slope, scl_inter): a label image holds the labels themselves");
+  // what the data will take, refused before nifticlib allocates it
+  check_limit(path, "voxels", std::uint64_t(std::max<std::int64_t>(0, h.nvox)), &Limits::voxels);
+  if (const std::string gz = ".gz"; path.size() < gz.size() || path.compare(path.size() - gz.size(), gz.size(), gz) != 0) {
+    std::error_code error;
+    const auto bytes = std::filesystem::file_size(path, error);
+    const double needed = double(h.iname_offset) + double(h.nvox) * double(h.nbyper);
+    if (!error && double(bytes) < needed)
+      throw InputError(path + ": truncated: its header's " + std::to_string(h.nx) + " x " + std::to_string(h.ny) + " x " +
+                       std::to_string(h.nz) + " voxels of " + std::to_string(h.nbyper) + " bytes need " +
+                       std::to_string(std::uint64_t(needed)) + " bytes, the file has " + std::to_string(bytes));
+  }
   std::unique_ptr<nifti_image, FreeImage> image(nifti_image_read(path.c_str(), 1));
   if (!image || !image->data)
     throw InputError(path + ": its voxel data cannot be read: the file is truncated, or shorter than its header's " +
                      std::to_string(h.nx) + " x " + std::to_string(h.ny) + " x " + std::to_string(h.nz) + " voxels");
   LabelImage out;
   out.path = path;
-  out.size = {h.nx, std::max<std::int64_t>(1, h.ny), std::max<std::int64_t>(1, h.nz)};
+  // the grid: dimensions past ndim are 1, whatever the header's dim[] holds there
+  out.size = {h.nx, h.ndim >= 2 ? std::max<std::int64_t>(1, h.ny) : 1, h.ndim >= 3 ? std::max<std::int64_t>(1, h.nz) : 1};
+  if (out.size[0] < 1 || out.size[0] * out.size[1] * out.size[2] != image->nvox)
+    throw InputError(path + ": its header's " + std::to_string(h.ndim) + "-D grid of " + std::to_string(out.size[0]) + " x " +
+                     std::to_string(out.size[1]) + " x " + std::to_string(out.size[2]) + " voxels disagrees with its " +
+                     std::to_string(image->nvox) + " voxels of data");
   double unit = 1;   // to mm
   if (h.xyz_units == NIFTI_UNITS_METER) unit = 1000;
   else if (h.xyz_units == NIFTI_UNITS_MICRON) unit = 1e-3;
   else if (h.xyz_units != NIFTI_UNITS_MM) out.notes.push_back("no spatial unit in the header: taken as mm");
-  out.spacing = Eigen::Vector3d(h.dx, h.dy, h.dz) * unit;
+  out.spacing = Eigen::Vector3d(stated[0], stated[1], stated[2]) * unit;
+  if (!out.spacing.allFinite() || (out.spacing.array() <= 0).any())
+    throw InputError(path + ": its spacing in mm is not finite and positive (a unit that over- or underflows it)");
   if (h.sform_code > 0) {
     out.voxel_to_world = matrix(h.sto_xyz);
     out.transform = "sform";
@@ -117,7 +149,7 @@ LabelImage read_nifti_labels(const std::string& path) {
     out.transform = "qform";
   } else {
     out.voxel_to_world = Eigen::Matrix4d::Identity();
-    out.voxel_to_world.diagonal().head<3>() = Eigen::Vector3d(h.dx, h.dy, h.dz);
+    out.voxel_to_world.diagonal().head<3>() = Eigen::Vector3d(stated[0], stated[1], stated[2]);
     out.transform = "pixdim";
     out.notes.push_back("no qform or sform: the voxel axes are taken as the world's (RAS), scaled by the spacing");
   }

@@ -9,6 +9,7 @@
 #include <string_view>
 #include <utility>
 
+#include "io/input_limits.hpp"
 #include "io/xml_util.hpp"
 
 namespace phrenic::io {
@@ -209,6 +210,10 @@ LmlLoads read_lml(const std::string& path) {
 
 LmlLoads parse_lml(const std::string& text, const std::string& origin) {
   const Source src{text, origin};
+  // The events are counted in the text, before the document's tree takes room for them.
+  std::uint64_t events = 0;
+  for (std::size_t at = text.find("<valueEvent"); at != std::string::npos; at = text.find("<valueEvent", at + 1)) ++events;
+  check_limit(origin, "value events", events, &Limits::events);
   pugi::xml_document doc;
   const pugi::xml_node root = xml::load_document(src, doc, "loads");
   LmlLoads loads;

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "io/errors.hpp"
+#include "io/input_limits.hpp"
 
 namespace phrenic::io {
 
@@ -48,10 +49,9 @@ std::vector<double> numbers(const nlohmann::json& j, const std::string& key, siz
 }
 
 nlohmann::json read_sidecar(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw InputError(path + ": cannot open the slice stack's sidecar");
+  const std::string text = read_input_file(path, "slice stack sidecar (.json)");
   try {
-    return nlohmann::json::parse(in);
+    return nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
     throw InputError(path + ": not a JSON sidecar: " + e.what());
   }
@@ -86,6 +86,10 @@ LabelImage read_slice_stack(const std::string& sidecar) {
       if (!std::filesystem::is_regular_file(path)) throw InputError(path + ": no such file (slice " + std::to_string(slices.size()) + " of " + sidecar + ")");
       cv::Mat m = cv::imread(path, cv::IMREAD_UNCHANGED);
       if (m.empty()) throw InputError(path + ": not a readable image (slice " + std::to_string(slices.size()) + " of " + sidecar + ")");
+      if (slices.empty())   // the stack's voxels, before the other slices take room
+        check_limit(sidecar, "voxels (" + std::to_string(j["files"].size()) + " slices of " + std::to_string(m.cols) + " x " +
+                                 std::to_string(m.rows) + " pixels)",
+                    std::uint64_t(m.cols) * std::uint64_t(m.rows) * j["files"].size(), &Limits::voxels);
       slices.push_back(m);
       names.push_back(path);
     }
@@ -95,6 +99,7 @@ LabelImage read_slice_stack(const std::string& sidecar) {
     if (!std::filesystem::is_regular_file(path)) throw InputError(path + ": no such file (the stack of " + sidecar + ")");
     std::vector<cv::Mat> pages;
     if (!cv::imreadmulti(path, pages, cv::IMREAD_UNCHANGED) || pages.empty()) throw InputError(path + ": not a readable image");
+    check_limit(path, "voxels", std::uint64_t(pages[0].cols) * std::uint64_t(pages[0].rows) * pages.size(), &Limits::voxels);
     for (auto& m : pages) {
       slices.push_back(m);
       names.push_back(path + " page " + std::to_string(names.size()));

@@ -16,6 +16,7 @@
 
 #include "io/assimp_reader.hpp"
 #include "io/errors.hpp"
+#include "io/input_limits.hpp"
 #include "io/formats.hpp"
 #include "io/vtk.hpp"
 
@@ -93,25 +94,7 @@ const Format* format_of(const std::string& extension) {
 
 // Missing, a directory, not a regular file, unreadable, empty: refused before any parsing.
 std::string read_bytes(const std::string& path) {
-  if (path.empty()) throw InputError("(no file name): expected a surface file");
-  struct stat info {};
-  if (::stat(path.c_str(), &info) != 0) {
-    if (errno == ENOENT) fail(path, "no such file");
-    fail(path, std::string("cannot be accessed: ") + std::strerror(errno));
-  }
-  if (S_ISDIR(info.st_mode)) fail(path, "is a directory, not a surface file");
-  if (!S_ISREG(info.st_mode)) fail(path, "not a regular file");
-  std::FILE* file = std::fopen(path.c_str(), "rb");
-  if (file == nullptr) fail(path, std::string("cannot be read: ") + std::strerror(errno));
-  std::string bytes;
-  bytes.reserve(static_cast<std::size_t>(info.st_size));
-  char buffer[1 << 16];
-  std::size_t got;
-  while ((got = std::fread(buffer, 1, sizeof buffer, file)) > 0) bytes.append(buffer, got);
-  const bool failed = std::ferror(file) != 0;
-  const int error = errno;
-  std::fclose(file);
-  if (failed) fail(path, std::string("reading failed: ") + std::strerror(error));
+  std::string bytes = read_input_file(path, "surface");
   if (bytes.empty()) fail(path, "empty file (0 bytes)");
   return bytes;
 }

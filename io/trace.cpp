@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "io/errors.hpp"
+#include "io/input_limits.hpp"
 
 namespace phrenic::io {
 namespace {
@@ -334,16 +335,8 @@ void keep_longest_piece(Rows& rows, std::vector<std::string>& warnings) {
 }  // namespace
 
 Trace read_trace(const std::string& path, const TraceReadOptions& options) {
-  namespace fs = std::filesystem;
-  std::error_code error;
-  if (!fs::exists(path, error)) throw InputError(path + ": no such file");
-  if (fs::is_directory(path, error)) throw InputError(path + ": is a directory, not a trace file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path + ": cannot be read");
-  std::ostringstream bytes;
-  bytes << in.rdbuf();
-  if (in.bad()) throw InputError(path + ": reading failed");
-  const std::string text = bytes.str();
+  const std::string text = read_input_file(path, "trace");
+  check_line_lengths(path, text);
   const Table table = table_of(path, text);
   const std::vector<std::string>& names = table.names;
 

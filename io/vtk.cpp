@@ -7,6 +7,7 @@
 
 #include "io/atomic_write.hpp"
 #include "io/errors.hpp"
+#include "io/input_limits.hpp"
 
 #include <pugixml.hpp>
 
@@ -234,12 +235,10 @@ std::string describe(const pugi::xml_node& array) {
 }
 
 void load_xml(const std::string& path, pugi::xml_document& doc) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) fail(path, std::string("cannot open file: ") + std::strerror(errno));
-  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string text = read_input_file(path, "VTP");
   const pugi::xml_parse_result result = doc.load_buffer(text.data(), text.size());
   if (!result) {
-    const auto line = 1 + std::count(text.begin(), text.begin() + result.offset, '\n');
+    const int line = xml::Source{text, path}.line_at(result.offset);   // clamped: pugixml's may lie past the end
     throw InputError(path + ":" + std::to_string(line) +
                      ": not well-formed XML: " + result.description());
   }
@@ -260,6 +259,7 @@ int count_attribute(const std::string& path, const pugi::xml_node& piece, const 
   if (ec != std::errc() || ptr != end || value < 0 || value > INT_MAX) {
     fail(path, std::string("<Piece> ") + name + "='" + text + "' is not a count");
   }
+  check_limit(path, std::string("<Piece> ") + name, std::uint64_t(value), &Limits::elements);
   return static_cast<int>(value);
 }
 

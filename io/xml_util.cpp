@@ -6,6 +6,7 @@
 #include <iterator>
 
 #include "io/errors.hpp"
+#include "io/input_limits.hpp"
 
 namespace phrenic::io::xml {
 namespace {
@@ -78,13 +79,7 @@ pugi::xml_attribute required_attribute(const Source& src, pugi::xml_node node, c
   return attribute;
 }
 
-std::string read_text_file(const std::string& path, const char* format) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    throw InputError(path + ": cannot be opened (expected a readable " + format + " file)");
-  }
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
+std::string read_text_file(const std::string& path, const char* format) { return read_input_file(path, format); }
 
 pugi::xml_node load_document(const Source& src, pugi::xml_document& doc, const char* root_name) {
   if (trimmed(src.text).empty()) {

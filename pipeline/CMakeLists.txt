@@ -15,6 +15,7 @@ add_library(phrenic_pipeline
   run_report.cpp
   sanity.cpp
   scene.cpp
+  yaml_reader.cpp
   scene_writer.cpp
   simulate.cpp
 )

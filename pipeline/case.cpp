@@ -141,14 +141,7 @@ void check_dome_faces_superior(const std::string& path, const std::string& axes,
 }
 
 CaseSpec load_case(const std::string& path) {
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::BadFile&) {
-    throw io::InputError(path + ": cannot read the case file");
-  } catch (const YAML::Exception& e) {
-    throw io::InputError(path + ":" + std::to_string(e.mark.line + 1) + ": not YAML: " + e.msg);
-  }
+  const YAML::Node root = load_yaml_file(path, "case");
   const YamlReader in(path);
   const fs::path folder = fs::path(path).parent_path();
   CaseSpec c;

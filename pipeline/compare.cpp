@@ -13,6 +13,7 @@
 #include <Eigen/Geometry>
 
 #include "io/errors.hpp"
+#include "io/input_limits.hpp"
 #include "io/slice_stack.hpp"
 #include "io/surface_io.hpp"
 
@@ -185,17 +186,16 @@ bool number_in(std::string_view field, double& value) {
 }
 
 std::vector<Eigen::Vector3d> read_text_points(const std::string& path) {
-  namespace fs = std::filesystem;
-  std::error_code error;
-  if (!fs::exists(path, error)) throw io::InputError(path + ": no such file");
-  if (fs::is_directory(path, error)) throw io::InputError(path + ": is a directory, not a point file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw io::InputError(path + ": cannot be read");
+  const std::string bytes = io::read_input_file(path, "point");
+  io::check_line_lengths(path, bytes);
   std::vector<Eigen::Vector3d> points;
-  std::string line;
   bool first = true;
-  for (std::size_t number = 1; std::getline(in, line); ++number) {
-    std::string_view text = line;
+  std::size_t number = 0;
+  for (std::size_t start = 0; start < bytes.size(); ) {
+    const std::size_t end = std::min(bytes.find('\n', start), bytes.size());
+    std::string_view text = std::string_view(bytes).substr(start, end - start);
+    start = end + 1;
+    ++number;
     text = trimmed(text.substr(0, text.find('#')));
     if (text.empty()) continue;
     const std::vector<std::string_view> fields = fields_of(text);
@@ -221,7 +221,6 @@ std::vector<Eigen::Vector3d> read_text_points(const std::string& path) {
       throw io::InputError(where + "expected finite coordinates, got '" + std::string(text) + "'");
     points.emplace_back(xyz[0], xyz[1], xyz[2]);
   }
-  if (in.bad()) throw io::InputError(path + ": reading failed");
   if (points.empty()) throw io::InputError(path + ": no points (expected lines of three numbers x, y, z)");
   return points;
 }

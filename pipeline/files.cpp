@@ -1,6 +1,7 @@
 #include "pipeline/files.hpp"
 
 #include "io/atomic_write.hpp"
+#include "io/json_text.hpp"
 
 #include <cerrno>
 #include <csignal>
@@ -54,6 +55,8 @@ nlohmann::json read_json_file(const std::filesystem::path& path) {
 }
 
 void write_file_atomically(const std::string& path, const std::string& text) { io::write_atomically(path, text); }
+
+void write_json_atomically(const std::string& path, const nlohmann::json& j) { io::write_atomically(path, io::json_text(j, path)); }
 
 std::vector<std::filesystem::path> remove_stale_partials(const std::filesystem::path& folder) {
   std::vector<std::filesystem::path> removed;

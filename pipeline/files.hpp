@@ -17,6 +17,9 @@ std::string sha256_text(const std::string& text);
 // it cannot be read, nlohmann::json's parse error when it is not JSON.
 nlohmann::json read_json_file(const std::filesystem::path& path);
 
+// A JSON document written atomically, as io::json_text gives it (NaN or infinity refused).
+void write_json_atomically(const std::string& path, const nlohmann::json& j);
+
 // Writes text to path.tmp-PID, then renames it onto path; throws std::runtime_error naming the
 // path when it cannot, leaving no temporary behind (io::write_atomically, the one copy).
 void write_file_atomically(const std::string& path, const std::string& text);

@@ -203,7 +203,7 @@ int fit_into(const FitArgs& a) {
     io::write_vtp((partial / "end_inspiration_diaphragm.vtp").string(), diaphragm_mesh(fitted).at(run.end_inspiration_x));
   else
     j["fitted_run"]["error"] = run.status.message;
-  write_file_atomically((partial / "fit.json").string(), j.dump(2) + "\n");
+  write_json_atomically((partial / "fit.json").string(), j);
   partial.publish({"fit.json", "fitted.yaml", "summary.json", "monitors.csv", "end_inspiration_diaphragm.vtp"});
 
   if (!a.quiet) {

@@ -23,6 +23,7 @@
 #include "io/pml.hpp"
 #include "io/surface_io.hpp"
 #include "io/validate.hpp"
+#include "io/json_text.hpp"
 #include "pipeline/commands.hpp"
 #include "pipeline/compare.hpp"
 #include "pipeline/files.hpp"
@@ -76,7 +77,7 @@ int run_simulate(const std::string& scene_path, const std::string& loads, const 
   options.progress = !quiet;
   options.error_estimate = error_estimate;
   const pipeline::SimulateResult r = pipeline::simulate(scene, model, options);
-  if (out_dir.empty()) std::cout << r.summary.dump(2) << "\n";
+  if (out_dir.empty()) std::cout << io::json_text(r.summary, "the standard output");
   if (!r.status.ok()) {
     std::cerr << "error: " << scene_path << ": " << r.status.message << "\n";
     return 1;
@@ -132,7 +133,7 @@ int run_check_labels(const std::string& path, bool json, const std::vector<int>&
                             {"labels", labels},
                             {"notes", image.notes}};
   if (json) {
-    std::cout << j.dump(2) << "\n";
+    std::cout << io::json_text(j, "the standard output");
     return 0;
   }
   std::cout << path << ": " << (io::is_nifti_path(path) ? "NIfTI" : "slice stack") << " label image, " << image.size[0] << " x " << image.size[1] << " x " << image.size[2] << " voxels of "
@@ -151,7 +152,7 @@ int run_check(const std::string& path, bool json, bool no_self_intersections) {
   const io::MeshReport report = io::validate(read.surface, options);
   const nlohmann::json j = pipeline::report_json(path, read, report);
   if (json) {
-    std::cout << j.dump(2) << "\n";
+    std::cout << io::json_text(j, "the standard output");
     return 0;
   }
   std::cout << path << ": " << read.format << ", " << report.vertices << " vertices, " << report.faces
@@ -252,7 +253,7 @@ int run_distance(const std::string& surface_path, const std::string& points_path
   j["surface"] = surface_path;
   j["points"] = points_path;
   j["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::cout << j.dump(2) << "\n";
+  std::cout << io::json_text(j, "the standard output");
   return 0;
 }
 
@@ -271,7 +272,7 @@ int run_compare(const std::string& predicted_path, const std::string& reference_
   const pipeline::CompareResult r = pipeline::compare_surfaces(predicted, reference, options);
   nlohmann::json j = pipeline::compare_json(r, options);
   j["files"] = {{"predicted", predicted_path}, {"reference", reference_path}};
-  std::cout << j.dump(2) << "\n";
+  std::cout << io::json_text(j, "the standard output");
   if (out_dir.empty()) return 0;
   // Three files, each written atomically; if one fails, those already written go too.
   fs::create_directories(out_dir);
@@ -283,7 +284,7 @@ int run_compare(const std::string& predicted_path, const std::string& reference_
       io::write_surface((dir / name).string(), pipeline::with_distances(*surface, *d));
       written.push_back(dir / name);
     }
-    pipeline::write_file_atomically((dir / "compare.json").string(), j.dump(2) + "\n");
+    pipeline::write_json_atomically((dir / "compare.json").string(), j);
   } catch (...) {
     std::error_code ignored;
     for (const auto& p : written) fs::remove(p, ignored);
@@ -345,7 +346,7 @@ int run_register(const RegisterArgs& a) {
   pipeline::RegisterResult r = pipeline::register_template(inputs, options);
   r.timings.read_s = read_s;
   const nlohmann::json j = pipeline::write_registration(a.out_dir, inputs, options, r);
-  if (a.out_dir.empty()) std::cout << j.dump(2) << "\n";
+  if (a.out_dir.empty()) std::cout << io::json_text(j, "the standard output");
   if (!a.quiet) {
     const auto& t = inputs.templ;
     const auto& rigid = r.rigid;

@@ -28,8 +28,8 @@ void write_prediction(const std::string& out_dir, const PredictResult& r) {
   io::write_pvd((partial / "phases.pvd").string(), entries);
   io::write_vtp((partial / "envelope.vtp").string(), r.envelope);
   write_file_atomically((partial / "apex.csv").string(), r.apex_csv);
-  write_file_atomically((partial / "summary.json").string(), r.summary.dump(2) + "\n");
-  write_file_atomically((partial / "predict.json").string(), r.json.dump(2) + "\n");
+  write_json_atomically((partial / "summary.json").string(), r.summary);
+  write_json_atomically((partial / "predict.json").string(), r.json);
   partial.publish({"phases", "phases.pvd", "envelope.vtp", "apex.csv", "summary.json", "predict.json"});
 }
 

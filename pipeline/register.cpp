@@ -21,6 +21,7 @@
 #include "pipeline/mesh_stage.hpp"
 #include "pipeline/pml_geometry.hpp"
 #include "pipeline/sanity.hpp"
+#include "pipeline/yaml_reader.hpp"
 #include "registration/distance.hpp"
 #include "sim/geometry.hpp"
 #include "sim/model.hpp"
@@ -251,7 +252,7 @@ RegisterTemplate load_template(const std::string& path, const std::string& axes_
         t.axes_source = "measures.superior/left";
       }
       // the loads the scene names, to be rotated with it
-      const YAML::Node root = YAML::LoadFile(path);
+      const YAML::Node root = load_yaml_file(path, "scene");
       if (root["loads"]) {
         const fs::path p(root["loads"].Scalar());
         t.lml_path = p.is_absolute() ? p.string() : (fs::path(path).parent_path() / p).lexically_normal().string();
@@ -1037,7 +1038,7 @@ json write_registration(const std::string& out_dir, const RegisterInputs& in, co
   j["files"] = out_dir.empty() ? json::array() : json(written);
   if (out_dir.empty()) return j;
 
-  write_file_atomically((folder.path / "registration.json").string(), j.dump(2) + "\n");
+  write_json_atomically((folder.path / "registration.json").string(), j);
   const fs::path out(out_dir);
   for (const auto& entry : fs::directory_iterator(out))
     if (entry.is_regular_file() && is_register_output(entry.path().filename().string())) fs::remove(entry.path());

@@ -272,7 +272,7 @@ int run_case(const std::string& case_path, const RunOptions& o) {
                        const FitResult r = pipeline::fit(scene, targets, fo);
                        json j = fit_json(r, targets, fo);
                        j.erase("wall_s");
-                       write_file_atomically((folder / "fit.json").string(), j.dump(2) + "\n");
+                       write_json_atomically((folder / "fit.json").string(), j);
                        write_file_atomically((folder / "fitted.yaml").string(), fitted_scene_yaml(scene, r, folder.string()));
                        return j;
                      });
@@ -387,7 +387,7 @@ int run_case(const std::string& case_path, const RunOptions& o) {
                               io::write_vtp((folder / "reference.vtp").string(), with_distances(reference, r.reference_to_predicted));
                               json j = compare_json(r, compare_options);
                               j.erase("timings_s");
-                              write_file_atomically((folder / "compare.json").string(), j.dump(2) + "\n");
+                              write_json_atomically((folder / "compare.json").string(), j);
                               return j;
                             });
   }
@@ -400,7 +400,7 @@ int run_case(const std::string& case_path, const RunOptions& o) {
   ReportInputs in{c, hashes, version, stages.records(), check, reg, fit, simulated, accuracy, prediction, comparison, warnings};
   in.total_wall_s = seconds_since(start);
   const json report = report_json(in);
-  write_file_atomically((out / "report.json").string(), report.dump(2) + "\n");
+  write_json_atomically((out / "report.json").string(), report);
   if (c.write_html) write_report_html((out / "report.html").string(), report, out, c);
   if (!o.quiet) {
     std::cerr << "run: wrote " << (out / "report.json").string();

@@ -53,8 +53,10 @@ namespace {
 json measures_table(const CaseSpec& c, const json& predicted) {
   std::vector<std::pair<std::string, std::string>> names = {
       {"delta_V_ml", "ΔV (ml)"}, {"delta_L_mm", "ΔL (mm)"}, {"delta_H_mm", "ΔH (mm)"}, {"delta_R_mm", "ΔR (mm)"}};
-  for (const auto& [name, v] : c.measured)
+  for (const auto& measured : c.measured) {
+    const std::string& name = measured.first;   // (a lambda cannot use a structured binding in C++17)
     if (std::none_of(names.begin(), names.end(), [&](const auto& n) { return n.first == name; })) names.push_back({name, name});
+  }
   json rows = json::array();
   for (const auto& [name, label] : names) {
     json reference = nullptr;

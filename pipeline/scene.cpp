@@ -342,13 +342,7 @@ std::string resolve_path(const std::string& base_file, const std::string& relati
 
 // The scene file itself; load_scene() turns yaml-cpp's own errors into InputError.
 static LoadedScene load_scene_file(const std::string& path, int extra_refine) {
-  YAML::Node root;
-  if (!fs::is_regular_file(path)) throw io::InputError(path + ": not a readable file");
-  try {
-    root = YAML::LoadFile(path);
-  } catch (const YAML::Exception& e) {
-    throw io::InputError(path + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
-  }
+  const YAML::Node root = load_yaml_file(path, "scene");
   const Reader in(path);
   if (!root.IsMap()) in.fail(root, "scene", "expected a map of keys at the top level");
   in.keys(root, "", {"name", "geometry", "loads", "materials", "elasticity", "stiffness", "fibres", "volumes", "boundaries",

@@ -14,6 +14,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "io/json_text.hpp"
 #include "io/errors.hpp"
 #include "io/vtk.hpp"
 #include "mesh/topology.hpp"
@@ -337,7 +338,12 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
          {"measures_extreme", peak.json_value()},
          {"parameters", parameters_json(scene, m)},
          {"notes", [&] { auto n = scene.notes; n.insert(n.end(), m.notes.begin(), m.notes.end()); return n; }()}};
-  if (!stable) sum["error"] = result.status.message;
+  if (!stable) {
+    sum["error"] = result.status.message;
+    // A diverged state's measures may be NaN: written as null, and listed.
+    const auto nulled = io::null_non_finite(sum);
+    if (!nulled.empty()) sum["non_finite_as_null"] = nulled;
+  }
   if (stable && opt.error_estimate != ErrorEstimate::None) sum["error_estimate"] = estimate_error(scene, m, result, opt.error_estimate);
   if (m.integrator_type == sim::IntegratorType::ImplicitEuler)
     sum["implicit"] = {{"newton_iterations", state.newton_iterations},
@@ -351,12 +357,12 @@ SimulateResult simulate(const LoadedScene& scene, const sim::Model& m, const Sim
     remove_earlier_outputs(out);
     if (stable) {
       if (opt.frames && !frames.empty()) io::write_pvd((partial / "frames.pvd").string(), frames);
-      write_file_atomically((partial / "summary.json").string(), sum.dump(2) + "\n");
+      write_json_atomically((partial / "summary.json").string(), sum);
       std::vector<std::string> names;
       for (const auto& entry : fs::directory_iterator(partial)) names.push_back(entry.path().filename().string());
       staging->publish(names);
     } else {
-      write_file_atomically((partial / "summary.json").string(), sum.dump(2) + "\n");
+      write_json_atomically((partial / "summary.json").string(), sum);
       staging->publish({"summary.json"});
     }
   }

@@ -14,6 +14,11 @@
 
 namespace phrenic::pipeline {
 
+// A YAML file (a scene, a case) as a node tree. InputError naming the file for one that cannot be
+// read or is over a limit of io/input_limits.hpp (its size, a line, or its nodes counted with
+// aliases expanded: an anchor bomb), and with the line for one that is not YAML.
+YAML::Node load_yaml_file(const std::string& path, const std::string& kind);
+
 class YamlReader {
  public:
   explicit YamlReader(std::string file) : file_(std::move(file)) {}

@@ -180,7 +180,8 @@ SliceStack stack_along(const io::Surface& surface, const std::vector<Face>& face
   }
   double speck_area = 0;
   const double base = stack.levels.front();
-  for (const auto& [h, a] : specks) {
+  for (const auto& speck : specks) {
+    const double h = speck.first, a = speck.second;   // (no structured binding: a lambda uses h)
     const double steps_from_base = std::round((h - base) / stack.spacing_mm);
     const bool on_grid = std::abs(h - base - steps_from_base * stack.spacing_mm) <= o.spacing_tolerance * stack.spacing_mm;
     const bool known = std::any_of(stack.levels.begin(), stack.levels.end(),
@@ -253,7 +254,8 @@ SliceStack detect_slices(const io::Surface& surface, const SliceOptions& o) {
   for (const auto& [key, area] : bins) by_weight.push_back({area, Vector3d(key[0], key[1], key[2]).normalized()});
   std::sort(by_weight.begin(), by_weight.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
   std::vector<Vector3d> candidates;
-  for (const auto& [area, n] : by_weight) {
+  for (const auto& weighted : by_weight) {
+    const Vector3d& n = weighted.second;
     if (candidates.size() == 3) break;
     if (std::all_of(candidates.begin(), candidates.end(), [&](const Vector3d& c) { return std::abs(c.dot(n)) < std::cos(10 * M_PI / 180); }))
       candidates.push_back(n);

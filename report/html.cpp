@@ -1,5 +1,6 @@
 #include "report/html.hpp"
 
+#include "io/json_text.hpp"
 #include "io/xml_util.hpp"
 
 #include <cmath>
@@ -299,7 +300,7 @@ std::string page_html(const Page& page, const Libraries& libraries) {
     << "<script>" << script_safe(chart) << "</script>\n"
     << "<script>" << script_safe(three) << "</script>\n"
     << "<script>" << script_safe(orbit) << "</script>\n"
-    << "<script type=\"application/json\" id=\"phrenic-data\">" << script_safe(data.dump()) << "</script>\n"
+    << "<script type=\"application/json\" id=\"phrenic-data\">" << script_safe(io::json_text(data, "report.html", -1)) << "</script>\n"
     << "</head><body>\n<h1>" << escape_html(page.title) << "</h1>\n";
   if (synthetic)
     h << "<p class=\"synthetic\"><b>Synthetic case.</b> The reference was made by phrenic itself (a twin with known "

@@ -29,6 +29,8 @@ add_executable(phrenic_tests
   test_register_scene.cpp
   test_label_image.cpp
   test_mesh_topology.cpp
+  test_robustness.cpp
+  test_commands.cpp
 )
 target_link_libraries(phrenic_tests PRIVATE phrenic_pipeline GTest::gtest_main yaml-cpp phrenic_nifti2)
 target_compile_definitions(phrenic_tests PRIVATE

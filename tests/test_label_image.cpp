@@ -132,7 +132,20 @@ TEST(LabelImage, MalformedImagesAreRefusedNamingTheFile) {
   const std::string plain = write_nifti(dir / "plain.nii", Written{});
   std::string raw = test::read_file(plain);
   test::write_file((dir / "short.nii").string(), raw.substr(0, raw.size() - 1000));
-  EXPECT_NE(refusal((dir / "short.nii").string()).find("short.nii: its voxel data cannot be read"), std::string::npos);
+  EXPECT_NE(refusal((dir / "short.nii").string()).find("short.nii: truncated: its header's 40 x 30 x 20 voxels of 2 bytes need 48352 "
+                                                       "bytes, the file has 47352"),
+            std::string::npos)
+      << refusal((dir / "short.nii").string());
+  // a header claiming 2000³ voxels (16 GB of data) in a file of 48 kB: refused by the voxel limit
+  // (io/input_limits.hpp) before nifticlib allocates it
+  std::string huge = raw;
+  for (int d = 1; d <= 3; ++d) {
+    const std::int16_t n = 2000;
+    std::memcpy(huge.data() + 40 + 2 * d, &n, 2);
+  }
+  test::write_file((dir / "huge.nii").string(), huge);
+  EXPECT_NE(refusal((dir / "huge.nii").string()).find("huge.nii: voxels: 8000000000 is over the limit of 1000000000"), std::string::npos)
+      << refusal((dir / "huge.nii").string());
   // not a NIfTI file at all
   test::write_file((dir / "text.nii").string(), "hello\n");
   EXPECT_NE(refusal((dir / "text.nii").string()).find("text.nii: not a readable NIfTI image"), std::string::npos);

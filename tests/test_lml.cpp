@@ -317,7 +317,7 @@ TEST(LmlErrors, BadValues) {
       {"no type", "<loads><load><appliedTo>1</appliedTo></load></loads>"},
   };
   for (const auto& [what, text] : cases) {
-    const std::string message = input_error([&] { parse_lml(text, "mistake.lml"); });
+    const std::string message = input_error([&, &body = text] { parse_lml(body, "mistake.lml"); });
     EXPECT_EQ(message.rfind("mistake.lml:", 0), 0u) << what << ": " << message;
   }
 }

@@ -47,7 +47,9 @@ Mesh tutte_disc(int levels, double r) {
         id[{i, j}] = int(m.x.size());
         m.x.push_back(Vec3(i + 0.5 * j, j * std::sqrt(3.0) / 2, 0));
       }
-  for (const auto& [ij, a] : id) {
+  for (const auto& entry : id) {
+    const auto& ij = entry.first;   // (a lambda cannot use a structured binding in C++17)
+    const int a = entry.second;
     auto at = [&](int di, int dj) {
       const auto it = id.find({ij.first + di, ij.second + dj});
       return it == id.end() ? -1 : it->second;

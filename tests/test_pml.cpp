@@ -368,7 +368,7 @@ TEST(PmlErrors, OtherMistakesNameTheFile) {
       {"cells and atomRefs together", head + atom + mixed},
   };
   for (const auto& [what, text] : cases) {
-    const std::string message = input_error([&] { parse_pml(text, "mistake.pml"); });
+    const std::string message = input_error([&, &body = text] { parse_pml(body, "mistake.pml"); });
     EXPECT_EQ(message.rfind("mistake.pml:", 0), 0u) << what << ": " << message;
   }
 }

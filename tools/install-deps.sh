@@ -8,6 +8,7 @@ packages=(
   libceres-dev
   libopencv-dev libssl-dev libjs-chart.js libjs-three libnifti2-dev libopenvdb-dev libtbb-dev
   chromium
+  clang libclang-rt-14-dev
 )
 missing=()
 for p in "${packages[@]}"; do
