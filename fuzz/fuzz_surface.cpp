@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -26,7 +27,13 @@ bool writable(const Surface& s, bool float32) {
   return true;
 }
 
-double as_stored(double x, bool float32) { return float32 ? double(float(x)) : x; }
+// x as the format stores it. The float goes through memory: GCC 12 at -O3 drops the rounding of
+// double(float(x)) in some vector lanes (io/format_stl.cpp says the same of the writer).
+double as_stored(double x, bool float32) {
+  if (!float32) return x;
+  volatile float stored = static_cast<float>(x);
+  return stored;
+}
 
 // Each triangle's nine coordinates (as the format stores them), sorted.
 std::vector<std::array<double, 9>> corners(const Surface& s, bool float32) {
@@ -61,7 +68,13 @@ void round_trip(const Surface& s, const std::string& extension) {
   if (back.surface.triangles.size() != s.triangles.size())
     fuzz::violated(extension + " round trip: " + std::to_string(s.triangles.size()) + " triangles became " +
                    std::to_string(back.surface.triangles.size()));
-  if (corners(s, float32) != corners(back.surface, false)) fuzz::violated(extension + " round trip moved a triangle's corner");
+  const auto written = corners(s, float32), read = corners(back.surface, false);
+  for (std::size_t t = 0; t < written.size(); ++t)
+    if (written[t] != read[t]) {
+      std::string values;
+      for (std::size_t k = 0; k < 9; ++k) { char b[96]; std::snprintf(b, sizeof b, " %a/%a", written[t][k], read[t][k]); values += b; }
+      fuzz::violated(extension + " round trip moved a corner of the sorted triangle " + std::to_string(t) + ":" + values);
+    }
 }
 
 }  // namespace

@@ -17,9 +17,12 @@ json finite_or_null(double v) { return std::isfinite(v) ? json(v) : json(nullptr
 }  // namespace
 
 std::string fitted_scene_yaml(const LoadedScene& scene, const FitResult& result, const std::string& folder) {
-  // the PML by a path relative to the new folder (an absolute one stays so)
-  const fs::path here = fs::absolute(folder), pml = fs::absolute(scene.geometry_path);
-  const fs::path relative = fs::path(scene.geometry_path).is_absolute() ? fs::path() : fs::relative(pml, here);
+  // the PML by a path relative to the new folder. An absolute one stays so, unless it lies beside
+  // the folder (a run's register/registered.pml beside its fit/): then the outputs move together.
+  const fs::path here = fs::absolute(folder).lexically_normal(), pml = fs::absolute(scene.geometry_path).lexically_normal();
+  const fs::path beside = pml.lexically_relative(here.parent_path());
+  const bool within = !beside.empty() && *beside.begin() != "..";
+  const fs::path relative = fs::path(scene.geometry_path).is_absolute() && !within ? fs::path() : fs::relative(pml, here);
   LoadedScene fitted = with_parameters(scene, result.names, result.value);
   fitted.spec.name = scene.spec.name + "-fitted";
   std::string comment = scene.spec.name + " with parameters fitted by phrenic fit (see fit.json):";

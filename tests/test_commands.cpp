@@ -73,10 +73,10 @@ const std::vector<Command>& commands() {
   return all;
 }
 
-// A JSON document without what measures time: keys that end in "_s" and name a duration of the run
-// (wall_s, timings_s, ...), and rates per second.
+// A JSON document without what measures the run's time: wall_s, timings_s, rates per second, the
+// real-time factor.
 void drop_times(json& j) {
-  static const std::regex timing("(^|_)(wall|timings?|elapsed|seconds|per_s|steps_per_s)(_s)?$|^wall_s$|_wall_s$");
+  static const std::regex timing("(^|_)(wall|timings?|elapsed|seconds|per_s)(_s)?$|real_time_factor");
   if (j.is_object()) {
     for (auto it = j.begin(); it != j.end();) {
       if (std::regex_search(it.key(), timing)) it = j.erase(it);
@@ -104,6 +104,14 @@ std::map<std::string, std::string> outputs(const fs::path& out) {
     if (it->path().extension() == ".json") {
       json j = json::parse(bytes);
       drop_times(j);
+      // the thread count a run records is its setting, not a result; and a run resumed after a kill
+      // says which stages it took from the cache
+      if (j.is_object()) {
+        j.erase("threads");
+        if (j.contains("stages"))
+          for (auto& stage : j["stages"]) stage.erase("cached");
+        if (j.contains("case") && j["case"].is_object()) j["case"].erase("threads");
+      }
       bytes = j.dump(1);
     } else if (it->path().extension() == ".html") {
       bytes = "(a page of " + std::string(bytes.size() > 1000 ? "more" : "less") + " than 1000 bytes)";
@@ -119,6 +127,25 @@ std::map<std::string, std::string> hashes(const fs::path& dir) {
   for (const auto& e : fs::recursive_directory_iterator(dir))
     if (e.is_regular_file()) h[fs::relative(e.path(), dir).string()] = pipeline::sha256_file(e.path().string());
   return h;
+}
+
+// The names of the outputs that differ between a and b (either side missing counts), or "".
+std::string differing(const std::map<std::string, std::string>& a, const std::map<std::string, std::string>& b) {
+  std::string names;
+  for (const auto& [name, bytes] : a) {
+    if (!b.count(name)) {
+      names += " " + name + "(gone)";
+    } else if (b.at(name) != bytes) {   // the name, and where it first differs
+      const std::string& other = b.at(name);
+      std::size_t at = 0;
+      while (at < bytes.size() && at < other.size() && bytes[at] == other[at]) ++at;
+      const std::size_t from = bytes.rfind('\n', at) == std::string::npos ? 0 : bytes.rfind('\n', at) + 1;
+      names += " " + name + " [" + bytes.substr(from, 80) + " | " + other.substr(from, 80) + "]";
+    }
+  }
+  for (const auto& entry : b)
+    if (!a.count(entry.first)) names += " " + entry.first + "(new)";
+  return names;
 }
 
 struct Timed {
@@ -160,18 +187,13 @@ TEST_P(Commands, TheSameBitsOnRepeatedRunsAndAnyThreadCount) {
     const fs::path again = dir_ / ("threads-" + std::to_string(threads));
     const test::CliRun s = test::run_cli(c.args(again, threads), dir_);
     ASSERT_EQ(s.status, 0) << s.err;
-    const auto now = outputs(again);
-    ASSERT_EQ(now.size(), reference.size());
-    for (const auto& [name, bytes] : reference) {
-      ASSERT_TRUE(now.count(name)) << name;
-      EXPECT_TRUE(now.at(name) == bytes) << name << " differs";
-    }
+    EXPECT_EQ(differing(reference, outputs(again)), "");
     fs::remove_all(again);
   }
 }
 
 // SIGKILL and SIGTERM at a moment within the command's own run time (drawn from seed 17 + the
-// command's index, printed): what is under a final name is a finished output, the inputs are
+// command's index, after start-up; printed): what is under a final name is a finished output, the inputs are
 // unchanged, SIGTERM exits 143, and the next run into the same folder succeeds and leaves no hidden
 // folder behind.
 TEST_P(Commands, KilledAtARandomMomentLeavesNothingPartial) {
@@ -183,7 +205,9 @@ TEST_P(Commands, KilledAtARandomMomentLeavesNothingPartial) {
   const auto finished = outputs(clean);
   std::mt19937 random(17 + unsigned(GetParam()));
   for (const char* signal : {"KILL", "TERM"}) {
-    const double delay = std::uniform_real_distribution<double>(0.1, 0.8)(random) * full.seconds;
+    // after the program's start-up (≈ 0.2 s of loading its libraries, before any handler can be in
+    // place), and before 80 % of its run
+    const double delay = 0.25 + std::uniform_real_distribution<double>(0, 1)(random) * std::max(0.0, 0.8 * full.seconds - 0.25);
     SCOPED_TRACE(std::string(signal) + " after " + std::to_string(delay) + " s of " + std::to_string(full.seconds));
     const fs::path out = dir_ / (std::string("killed-") + signal);
     const Timed killed = run_signalled(c.args(out, 0), dir_, signal, delay);
@@ -209,7 +233,7 @@ TEST_P(Commands, KilledAtARandomMomentLeavesNothingPartial) {
     // the next run: succeeds, gives the finished outputs, and removes the killed run's hidden folder
     const Timed next = run_signalled(c.args(out, 0), dir_, nullptr, 0);
     ASSERT_EQ(next.status, 0) << test::read_file((dir_ / "stderr.txt").string());
-    EXPECT_EQ(outputs(out), finished);
+    EXPECT_EQ(differing(finished, outputs(out)), "");
     for (const auto& e : fs::recursive_directory_iterator(out))
       EXPECT_NE(e.path().filename().string()[0], '.') << e.path() << " was left";
   }
