@@ -24,7 +24,9 @@ if(PHRENIC_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "PHRENIC_FUZZ needs clang (CXX=clang++): libFuzzer is clang's")
   endif()
-  add_compile_options(-fsanitize=fuzzer-no-link)
+  # libFuzzer's coverage without its comparison tracing (trace-cmp, in -fsanitize=fuzzer-no-link),
+  # which slowed the test suite in this tree 25-50 times over: the same build runs both.
+  add_compile_options(-fsanitize-coverage=inline-8bit-counters,pc-table)
 endif()
 
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

@@ -36,3 +36,9 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 target_include_directories(phrenic_io PUBLIC ${PROJECT_SOURCE_DIR})
 target_include_directories(phrenic_io SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(phrenic_io PUBLIC phrenic_mesh Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE pugixml assimp::assimp CGAL::CGAL phrenic_nifti2 ${OpenCV_LIBS} ${OPENVDB_LIBRARY} TBB::tbb Imath::Imath)
+# The checked build (docs/robustness.md): TBB's concurrent_hash_map, which OpenVDB's headers use
+# here, downcasts its iterator's sentinel (address 0x3), which UBSan's alignment check reports.
+# TBB's idiom, in its header; the check is off for this one file.
+if(PHRENIC_SANITIZE OR PHRENIC_FUZZ)
+  set_source_files_properties(label_surface_vdb.cpp PROPERTIES COMPILE_OPTIONS -fno-sanitize=alignment)
+endif()

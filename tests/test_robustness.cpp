@@ -5,14 +5,18 @@
 
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <limits>
+#include <regex>
 #include <string>
 
 #include "io/input_limits.hpp"
 #include "io/json_text.hpp"
 #include "io/lml.hpp"
+#include "io/pml.hpp"
 #include "io/surface_io.hpp"
 #include "io/trace.hpp"
+#include "pipeline/case.hpp"
 #include "pipeline/compare.hpp"
 #include "pipeline/scene.hpp"
 #include "test_util.hpp"
@@ -176,4 +180,57 @@ TEST_F(HostileInput, PhrenicLimitsOverridesALimitAndRefusesATypo) {
   EXPECT_TRUE(has(err, "error: PHRENIC_LIMITS: 'file_byte=10': expected NAME=N")) << err;
   status = std::system(("env PHRENIC_LIMITS=elements=-3 " + cmd).c_str());
   EXPECT_EQ(WEXITSTATUS(status), 2);
+}
+
+// ---- numbers: past the double range, or with trailing garbage -----------------------------------
+
+// Each reader, on a file whose first number is `token`: read when it is a plain number, refused
+// (InputError) when it lies past the double range or has trailing garbage.
+TEST_F(HostileInput, EveryReaderRefusesANumberPastTheRangeOrWithTrailingGarbage) {
+  auto replaced = [](std::string text, const std::string& from, const std::string& to) {
+    const auto at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) text.replace(at, from.size(), to);
+    return text;
+  };
+  const std::string pml = test::read_file(test::camitk("cube1.pml")), lml = test::read_file(test::camitk("cube.lml"));
+  std::string scene = test::read_file(PHRENIC_SAMPLES "/trunk-paper.yaml");
+  scene = replaced(replaced(scene, "pml: human-trunk.pml", "pml: " PHRENIC_SAMPLES "/human-trunk.pml"), "pressure: -45", "pressure: @");
+  std::string twin = test::read_file(PHRENIC_SAMPLES "/case-twin.yaml");
+  twin = std::regex_replace(twin, std::regex("twin/"), PHRENIC_SAMPLES "/twin/");
+  twin = replaced(replaced(twin, "template: trunk-healthy.yaml", "template: " PHRENIC_SAMPLES "/trunk-healthy.yaml"),
+                  "delta_V_ml: 520.215", "delta_V_ml: @");
+  const std::size_t x = pml.find(" x=\"") + 4, event = lml.find("value=\"") + 7;
+  struct Reader {
+    std::string file, text;
+    std::function<void(const std::string&)> read;
+  };
+  const auto surface = [](const std::string& p) { io::read_surface(p); };
+  const std::vector<Reader> readers = {
+      {"a.obj", "v @ 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", surface},
+      {"a.off", "OFF\n3 1 0\n@ 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", surface},
+      {"a.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty double x\nproperty double y\nproperty double z\nelement face 1\n"
+                "property list uchar int vertex_indices\nend_header\n@ 0 0\n1 0 0\n0 1 0\n3 0 1 2\n", surface},
+      {"a.vtk", "# vtk DataFile Version 3.0\nx\nASCII\nDATASET POLYDATA\nPOINTS 3 double\n@ 0 0 1 0 0 0 1 0\nPOLYGONS 1 4\n3 0 1 2\n", surface},
+      {"a.pml", pml.substr(0, x) + "@" + pml.substr(pml.find('"', x)), [](const std::string& p) { io::read_pml(p); }},
+      {"a.lml", lml.substr(0, event) + "@" + lml.substr(lml.find('"', event)), [](const std::string& p) { io::read_lml(p); }},
+      {"a.csv", "t,RESP\n0,@\n1,2\n2,3\n3,4\n4,5\n", [](const std::string& p) { io::read_trace(p); }},
+      {"a.xyz", "@ 0 0\n1 2 3\n", [](const std::string& p) { pipeline::read_points(p); }},
+      {"a.yaml", scene, [](const std::string& p) { pipeline::load_scene(p); }},
+      {"case.yaml", twin, [](const std::string& p) { pipeline::load_case(p); }},
+  };
+  for (const Reader& r : readers) {
+    SCOPED_TRACE(r.file);
+    const auto with = [&](const std::string& token) {
+      std::string text = r.text;
+      text.replace(text.find('@'), 1, token);
+      return file(r.file, text);
+    };
+    EXPECT_NO_THROW(r.read(with("1.5")));   // the control: the file is good with a plain number
+    for (const std::string bad : {"1e999", "-1e999", "1.5x", "1.5.2"}) {
+      const std::string p = with(bad);
+      const std::string e = test::input_error([&] { r.read(p); });
+      EXPECT_TRUE(has(e, r.file)) << bad << ": " << e;
+    }
+  }
 }

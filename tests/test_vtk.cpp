@@ -250,7 +250,7 @@ TEST_F(VtkTest, TruncatedFileIsAnInputError) {
 }
 
 TEST_F(VtkTest, MissingFileIsAnInputError) {
-  expect_input_error(path("absent.vtp"), "cannot open");
+  expect_input_error(path("absent.vtp"), "absent.vtp: no such file");
 }
 
 TEST_F(VtkTest, WrongPointCountIsAnInputError) {
