@@ -161,10 +161,12 @@ int fit_into(const FitArgs& a) {
     FitResult trial;
     trial.names = names;
     trial.value = values;
-    const fs::path check = fs::path(a.out_dir) / (".fitted-check-" + std::to_string(::getpid()) + ".yaml");
-    RemovedFolder remove_check(check);
-    fs::create_directories(a.out_dir);
-    write_file_atomically(check.string(), fitted_scene_yaml(scene, trial, a.out_dir));
+    // in a hidden folder of its own, which the next run removes if this one is killed
+    const fs::path folder = fs::path(a.out_dir) / (".partial-fitcheck-" + std::to_string(::getpid()));
+    RemovedFolder remove_check(folder);
+    fs::create_directories(folder);
+    const fs::path check = folder / "fitted.yaml";
+    write_file_atomically(check.string(), fitted_scene_yaml(scene, trial, folder.string()));
     const LoadedScene back = load_scene(check.string());
     for (size_t k = 0; k < names.size(); ++k) {
       const double now = describe_parameter(back.spec, names[k]).value;
