@@ -333,10 +333,19 @@ class VtkReader {
     cells_.push_back(std::move(cells));
   }
 
+  // An array's name, %XX-decoded. A control byte in it (%00, %0A, ...) has no place in a name, nor
+  // in the XML formats it is written to: refused.
+  std::string array_name(const std::string& what) {
+    const std::string name = vtk_decode(need(what));
+    for (const char c : name)
+      if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) fail_line(path_, line_, what + ": '" + shown(name) + "' holds a control character");
+    return name;
+  }
+
   // "SCALARS name type [components]" + optional "LOOKUP_TABLE name", "VECTORS name type", ...
   void read_attribute(const std::string& keyword, Section section, long long n) {
     const std::size_t at = line_;
-    const std::string name = vtk_decode(need(keyword + " name"));
+    const std::string name = array_name(keyword + " name");
     int components = 1;
     if (keyword == "LOOKUP_TABLE") {
       // A colour table: "LOOKUP_TABLE name size", then size RGBA values.
@@ -410,7 +419,7 @@ class VtkReader {
     const long long arrays = count("FIELD arrays");
     for (long long a = 0; a < arrays; ++a) {
       const std::size_t at = line_;
-      const std::string name = vtk_decode(need("FIELD array name"));
+      const std::string name = array_name("FIELD array name");
       const long long components = count("FIELD array " + name + " components");
       const long long tuples = count("FIELD array " + name + " tuples");
       data_type("FIELD array " + name);

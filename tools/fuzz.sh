@@ -1,20 +1,22 @@
 #!/usr/bin/env bash
 # Runs phrenic's libFuzzer targets (fuzz/, docs/robustness.md), each for SECONDS.
-#   tools/fuzz.sh [--seconds S] [--build DIR] [--jobs J] [TARGET...]
+#   tools/fuzz.sh [--seconds S] [--seed N] [--build DIR] [--jobs J] [TARGET...]
 # Configures and builds DIR (default build-checked: clang, ASan + UBSan + libFuzzer) when it has no
 # fuzzers yet. Each target starts from its seeds (tests/data, samples, fuzz/corpus) and keeps what
 # it learns in DIR/fuzz-corpus/TARGET. A crash, leak, hang (10 s) or sanitizer report stops with
 # status 1 and names the input, saved in DIR/fuzz-artifacts/TARGET/: fix it, and keep it as a
-# regression test in fuzz/regressions/TARGET/ with the target's extension.
+# regression test in fuzz/regressions/TARGET/ with the target's extension. --seed fixes libFuzzer's
+# seed (CI: 1, so that a run can be repeated); without it each run explores anew.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-seconds=60 build=build-checked jobs=2 targets=()
+seconds=60 build=build-checked jobs=2 seed=0 targets=()
 while (($#)); do
   case "$1" in
     --seconds) seconds=$2; shift 2 ;;
+    --seed) seed=$2; shift 2 ;;
     --build) build=$2; shift 2 ;;
     --jobs) jobs=$2; shift 2 ;;
-    -h|--help) sed -n '2,8p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+    -h|--help) sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
     -*) echo "fuzz.sh: unknown option $1 (see --help)" >&2; exit 2 ;;
     *) targets+=("$1"); shift ;;
   esac
@@ -44,7 +46,7 @@ for t in "${targets[@]}"; do
     done
   done
   echo "== $t: $seconds s from $(ls "$corpus" | wc -l) inputs"
-  if ! "$build/fuzz/fuzz_$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=4096 -max_len=65536 \
+  if ! "$build/fuzz/fuzz_$t" -max_total_time="$seconds" -seed="$seed" -timeout=10 -rss_limit_mb=4096 -max_len=65536 \
         -print_final_stats=1 -artifact_prefix="$artifacts" "$corpus" > "$build/fuzz-$t.log" 2>&1; then
     tail -40 "$build/fuzz-$t.log"
     echo "== $t FAILED: the input is in $artifacts" >&2
