@@ -193,7 +193,7 @@ int fit_into(const FitArgs& a) {
   // The fitted scene, run once over its whole duration; everything goes to a hidden folder first.
   const fs::path dir(a.out_dir);
   const StagingFolder partial(dir);
-  check_fitted_yaml(result.names, result.value);   // its paths are relative to DIR: loaded from there
+  check_fitted_yaml(result.names, result.value);   // written and read back in a hidden folder of its own
   write_file_atomically((partial / "fitted.yaml").string(), fitted_scene_yaml(scene, result, a.out_dir));
   const LoadedScene fitted = with_parameters(scene, result.names, result.value);
   SimulateOptions so;
