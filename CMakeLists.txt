@@ -20,6 +20,15 @@ if(PHRENIC_SANITIZE OR PHRENIC_FUZZ)
   add_link_options(-fsanitize=address,undefined)
   add_compile_definitions(PHRENIC_SANITIZE)
 endif()
+# The numerical libraries (mesh, sim, registration) are read by no reader, so they leave out
+# UBSan's per-access pointer checks. Those checks kept clang from inlining Eigen's small
+# expressions (112 functions out of line in sim/step.cpp), which made whole simulations 26 times
+# slower than Release; ASan still checks every access there. docs/robustness.md has the figures.
+function(phrenic_numeric_library target)
+  if(PHRENIC_SANITIZE OR PHRENIC_FUZZ)
+    target_compile_options(${target} PRIVATE -fno-sanitize=object-size,null,alignment,pointer-overflow)
+  endif()
+endfunction()
 if(PHRENIC_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "PHRENIC_FUZZ needs clang (CXX=clang++): libFuzzer is clang's")

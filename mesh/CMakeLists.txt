@@ -6,3 +6,4 @@ add_library(phrenic_mesh
 )
 target_include_directories(phrenic_mesh PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(phrenic_mesh PUBLIC Eigen3::Eigen)
+phrenic_numeric_library(phrenic_mesh)

@@ -12,3 +12,4 @@ add_library(phrenic_registration
 target_include_directories(phrenic_registration PUBLIC ${PROJECT_SOURCE_DIR})
 find_package(Threads REQUIRED)
 target_link_libraries(phrenic_registration PUBLIC phrenic_mesh phrenic_io Eigen3::Eigen PRIVATE CGAL::CGAL Threads::Threads)
+phrenic_numeric_library(phrenic_registration)

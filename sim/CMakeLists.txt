@@ -16,3 +16,4 @@ add_library(phrenic_sim
 )
 target_include_directories(phrenic_sim PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(phrenic_sim PUBLIC phrenic_mesh Eigen3::Eigen)
+phrenic_numeric_library(phrenic_sim)
