@@ -46,6 +46,17 @@ std::string extension_of(const std::string& path) {
 
 std::string str(std::size_t n) { return std::to_string(n); }
 
+std::string control_byte(std::string_view name) {
+  for (const char c : name) {
+    const auto byte = static_cast<unsigned char>(c);
+    if (byte >= 0x20 && byte != 0x7f) continue;
+    char code[8];
+    std::snprintf(code, sizeof code, "0x%02X", byte);
+    return code;
+  }
+  return "";
+}
+
 std::string shown(std::string_view token) {
   std::string out;
   const std::size_t n = std::min<std::size_t>(token.size(), 32);

@@ -337,8 +337,8 @@ class VtkReader {
   // in the XML formats it is written to: refused.
   std::string array_name(const std::string& what) {
     const std::string name = vtk_decode(need(what));
-    for (const char c : name)
-      if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) fail_line(path_, line_, what + ": '" + shown(name) + "' holds a control character");
+    if (const std::string byte = control_byte(name); !byte.empty())
+      fail_line(path_, line_, what + ": '" + shown(name) + "' holds the control character " + byte);
     return name;
   }
 

@@ -31,6 +31,9 @@ std::string str(std::size_t n);
 // A token as a message can show it: at most 32 characters, other bytes than printable ASCII as
 // \xNN.
 std::string shown(std::string_view token);
+// The first control byte of a name (below 0x20, or 0x7F), as a message names it ("0x01"); ""
+// when there is none. A name goes into XML and one-line formats, which cannot hold one.
+std::string control_byte(std::string_view name);
 // A double as %.17g prints it (every double distinct), whatever the locale.
 std::string real17(double value);
 // A double for messages (shortest form that reads back the same).

@@ -133,6 +133,13 @@ void finish(const std::string& path, ReadResult& result) {
   if (!s.triangle_region.empty() && s.triangle_region.size() != s.triangles.size()) {
     throw std::logic_error(path + ": region labels do not match the triangles");
   }
+  // A control byte has no place in a name, whichever format or character reference brought it.
+  const auto check_name = [&](const std::string& what, const std::string& name) {
+    if (const std::string byte = formats::control_byte(name); !byte.empty())
+      fail(path, what + " '" + formats::shown(name) + "' holds the control character " + byte + " (expected printable characters)");
+  };
+  for (std::size_t r = 0; r < s.region_names.size(); ++r) check_name("region " + str(r), s.region_names[r]);
+  for (const DataArray& a : s.point_data) check_name("array", a.name);
   for (const DataArray& a : s.point_data) {
     if (a.components < 1 || a.values.size() != n * static_cast<std::size_t>(a.components)) {
       fail(path, "array '" + a.name + "' has " + str(a.values.size()) + " values with " +

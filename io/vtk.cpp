@@ -242,6 +242,7 @@ void load_xml(const std::string& path, pugi::xml_document& doc) {
     throw InputError(path + ":" + std::to_string(line) +
                      ": not well-formed XML: " + result.description());
   }
+  xml::refuse_forbidden_bytes(xml::Source{text, path}, doc);
 }
 
 // A count attribute of <Piece> such as NumberOfPoints; 0 when absent unless required.

@@ -2,8 +2,10 @@
 #include "io/xml_util.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <fstream>
 #include <iterator>
+#include <vector>
 
 #include "io/errors.hpp"
 #include "io/input_limits.hpp"
@@ -90,11 +92,40 @@ pugi::xml_node load_document(const Source& src, pugi::xml_document& doc, const c
     throw InputError(src.origin + ":" + std::to_string(src.line_at(parsed.offset)) +
                      ": malformed XML: " + parsed.description() + " (expected well-formed XML)");
   }
+  refuse_forbidden_bytes(src, doc);
   const pugi::xml_node root = single_root(src, doc);
   if (!is(root, root_name)) {
     src.fail(root, "the root element is " + tag(root) + " (expected <" + root_name + ">)");
   }
   return root;
+}
+
+std::optional<unsigned char> forbidden_byte(std::string_view text) {
+  for (const char c : text) {
+    const auto byte = static_cast<unsigned char>(c);
+    if (byte < 0x20 && byte != '\t' && byte != '\n' && byte != '\r') return byte;
+  }
+  return std::nullopt;
+}
+
+void refuse_forbidden_bytes(const Source& src, const pugi::xml_document& doc) {
+  const auto refuse = [&](pugi::xml_node node, const std::string& what, unsigned char byte) {
+    char code[8];
+    std::snprintf(code, sizeof code, "0x%02X", byte);
+    src.fail(node, what + " holds the control character " + code + ", which XML cannot hold");
+  };
+  std::vector<pugi::xml_node> pending{doc};
+  while (!pending.empty()) {
+    const pugi::xml_node node = pending.back();
+    pending.pop_back();
+    for (const pugi::xml_attribute a : node.attributes()) {
+      if (const auto byte = forbidden_byte(a.value())) refuse(node, tag(node) + "'s " + a.name(), *byte);
+    }
+    if (node.type() == pugi::node_pcdata || node.type() == pugi::node_cdata) {
+      if (const auto byte = forbidden_byte(node.value())) refuse(node, "the text in " + tag(node.parent()), *byte);
+    }
+    for (pugi::xml_node child = node.last_child(); child; child = child.previous_sibling()) pending.push_back(child);   // document order
+  }
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -86,6 +86,15 @@ std::string read_text_file(const std::string& path, const char* format);
 // another root element.
 pugi::xml_node load_document(const Source& src, pugi::xml_document& doc, const char* root_name);
 
+// The first byte of `text` that XML 1.0 cannot hold, not even as a character reference such as
+// &#1;: a control character other than tab, line feed and carriage return. Nothing when none is.
+std::optional<unsigned char> forbidden_byte(std::string_view text);
+
+// Throws InputError "origin:line: <tag> ... holds the control character 0xNN" for the first
+// attribute value or text of `doc` that holds one (pugixml reads them; other XML readers refuse
+// the file, and phrenic's writers would write them back). load_document() calls it.
+void refuse_forbidden_bytes(const Source& src, const pugi::xml_document& doc);
+
 // ---------------------------------------------------------------------------------------------
 // Writing
 

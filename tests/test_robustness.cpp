@@ -234,3 +234,49 @@ TEST_F(HostileInput, EveryReaderRefusesANumberPastTheRangeOrWithTrailingGarbage)
     }
   }
 }
+
+// A control byte in a name, raw or as a character reference, is refused by every reader that takes
+// names: XML cannot hold it (other XML readers refuse the file) and phrenic would write it back.
+TEST_F(HostileInput, ANameWithAControlByteIsRefusedWhicheverRoadItTakes) {
+  const std::string pml = test::read_file(test::camitk("cube1.pml")), lml = test::read_file(test::camitk("cube.lml"));
+  io::Surface tri;
+  tri.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
+  tri.triangles = {{0, 1, 2}};
+  tri.point_data = {{"@", 1, {1, 2, 3}}};
+  const std::string vtp = (dir_ / "written.vtp").string();
+  io::write_surface(vtp, tri);
+  const std::string vtp_text = test::read_file(vtp);
+  tri.triangle_region = {0};
+  tri.region_names = {"@"};
+  const std::string surface_pml = (dir_ / "written.pml").string();
+  io::write_surface(surface_pml, tri);
+  const std::string surface_pml_text = test::read_file(surface_pml);
+  struct Reader {
+    std::string file, text, control, bad;   // `@` becomes `control` (reads) or `bad` (refused)
+    std::function<void(const std::string&)> read;
+  };
+  const auto surface = [](const std::string& p) { io::read_surface(p); };
+  const auto replaced = [](std::string text, const std::string& from, const std::string& to) {
+    const auto at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    return at == std::string::npos ? text : text.replace(at, from.size(), to);
+  };
+  const std::vector<Reader> readers = {
+      {"a.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\ng @\nf 1 2 3\n", "lung", "lu\x01ng", surface},
+      {"a.vtk", "# vtk DataFile Version 3.0\nx\nASCII\nDATASET POLYDATA\nPOINTS 3 double\n0 0 0 1 0 0 0 1 0\nPOLYGONS 1 4\n3 0 1 2\n"
+                "POINT_DATA 3\nSCALARS @ double 1\nLOOKUP_TABLE default\n1 2 3\n", "dist", "di%01st", surface},
+      {"a.vtp", vtp_text, "dist", "di&#1;st", surface},
+      {"b.vtp", vtp_text, "dist", "di\x02st", surface},
+      {"a.pml", replaced(pml, "name=\"element list\"", "name=\"@\""), "elements", "elem&#2;ents", [](const std::string& p) { io::read_pml(p); }},
+      {"b.pml", surface_pml_text, "liver", "li&#31;ver", surface},
+      {"a.lml", replaced(lml, "<unit>nm</unit", "<unit>@</unit"), "nm", "n&#27;m", [](const std::string& p) { io::read_lml(p); }},
+  };
+  for (const Reader& r : readers) {
+    SCOPED_TRACE(r.file);
+    const auto with = [&](const std::string& name) { return file(r.file, replaced(r.text, "@", name)); };
+    EXPECT_NO_THROW(r.read(with(r.control)));   // the control: the same file with a plain name
+    const std::string p = with(r.bad);
+    const std::string e = test::input_error([&] { r.read(p); });
+    EXPECT_TRUE(has(e, r.file) && has(e, "control character 0x")) << e;
+  }
+}
