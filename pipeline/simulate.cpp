@@ -20,6 +20,7 @@
 #include "mesh/topology.hpp"
 #include "registration/distance.hpp"
 #include "pipeline/files.hpp"
+#include "sim/stability.hpp"
 #include "pipeline/sanity.hpp"
 #include "sim/sanity.hpp"
 #include "sim/volume.hpp"
@@ -157,6 +158,7 @@ json parameters_json(const LoadedScene& scene, const sim::Model& m) {
           {"time_step_s", m.integrator.time_step},
           {"substep_s", m.integrator.time_step / m.substeps},
           {"omega_max_per_s", m.omega_max},
+          {"omega_max_seed", sim::kOmegaMaxSeed},
           {"flutter_checked", m.flutter_checked},
           {"duration_s", m.integrator.duration},
           {"damping_per_s", m.integrator.damping},

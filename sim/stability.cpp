@@ -12,7 +12,7 @@ namespace phrenic::sim {
 double estimate_omega_max(const Model& m, const std::vector<Vec3>& x0, double a) {
   // Power iteration on M⁻¹ J over free axes, J v by central differences.
   std::vector<Vec3> v(m.n, Vec3::Zero()), xp(x0), xm(x0), fp(m.n), fm(m.n);
-  std::mt19937 rng(12345);
+  std::mt19937 rng(kOmegaMaxSeed);
   std::uniform_real_distribution<double> uni(-1, 1);
   double norm = 0;
   for (int p = 0; p < m.n; ++p) {

@@ -6,7 +6,9 @@ namespace phrenic::sim {
 
 // Largest natural frequency ω (1/s) of the linearised forces about x at activation a, by power
 // iteration on M⁻¹ ∂F/∂x (position_forces) over the free axes, with finite-difference products.
-// The explicit substep must stay below 2/ω.
+// The explicit substep must stay below 2/ω. The start vector is drawn from std::mt19937 seeded
+// with kOmegaMaxSeed (summary.json names it).
+constexpr unsigned kOmegaMaxSeed = 12345;
 double estimate_omega_max(const Model& model, const std::vector<Vec3>& x, double a);
 
 // Shape memory shares its reaction equally among the neighbours: momentum is conserved but the

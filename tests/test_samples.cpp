@@ -12,6 +12,7 @@
 #include "pipeline/scene.hpp"
 #include "pipeline/simulate.hpp"
 #include "sim/model.hpp"
+#include "sim/stability.hpp"
 #include "test_util.hpp"
 
 namespace fs = std::filesystem;
@@ -141,6 +142,8 @@ TEST(Cli, SimulateWritesSummaryMonitorsAndFrames) {
   EXPECT_EQ(summary["steps"].get<int>(), 4500);
   EXPECT_EQ(summary["particles"].get<int>(), 643);   // the sample's geometry is refined once
   EXPECT_TRUE(summary["volumes"]["abdomen"].contains("max_rel_error"));
+  // the seed of the stability estimate's random start, which sets the substeps (issue 17)
+  EXPECT_EQ(summary["parameters"]["omega_max_seed"].get<unsigned>(), sim::kOmegaMaxSeed);
   EXPECT_TRUE(fs::exists(out / "monitors.csv"));
   EXPECT_TRUE(fs::exists(out / "frames.pvd"));
   EXPECT_TRUE(fs::exists(out / "frame_000000.vtp"));
