@@ -22,6 +22,10 @@
 //   --global-steps, --stiffness: the register stage's options, for experiments on the tuning seeds
 //   --explain-folds: for each case that folds, its first flipped triangles (quality, area, on the
 //   rim or not, how far the elastic stage moved them) on stderr
+//   --landmarks N [--landmark-noise MM] [--landmark-weight W]: N landmarks a case, the template
+//   vertices farthest apart (farthest-point sampling from the one nearest the centroid, among the
+//   vertices the target covers) paired with their true places moved by Gaussian noise of MM per
+//   axis (default 2 mm, a hand-placed point's), as `register --landmarks` takes them
 //   --quick: one seed, 10 mm, remeshed and noisy targets only (the test's reduced form); exit 1
 //   when a case breaks the guard (mean vertex error over 10 mm: a guard at today's figures, not
 //   the issue's target)
@@ -31,6 +35,7 @@
 #include <cstdio>
 #include <cstring>
 #include <iostream>
+#include <limits>
 #include <map>
 #include <random>
 #include <string>
@@ -191,6 +196,29 @@ io::Surface make_target(const Shape& shape, const Truth& truth, Kind kind, std::
   return target;
 }
 
+// n vertices of `s` among the `covered` ones, spread: farthest-point sampling from the covered
+// vertex nearest the centroid.
+std::vector<int> spread_vertices(const io::Surface& s, const std::vector<char>& covered, int n) {
+  Vector3d centre = Vector3d::Zero();
+  int count = 0;
+  for (size_t i = 0; i < s.vertices.size(); ++i)
+    if (covered[i]) centre += s.vertices[i], ++count;
+  centre /= std::max(1, count);
+  std::vector<double> d(s.vertices.size(), std::numeric_limits<double>::infinity());
+  std::vector<int> picked;
+  int next = -1;
+  for (size_t i = 0; i < s.vertices.size(); ++i)
+    if (covered[i] && (next < 0 || (s.vertices[i] - centre).norm() < (s.vertices[size_t(next)] - centre).norm())) next = int(i);
+  while (next >= 0 && int(picked.size()) < n) {
+    picked.push_back(next);
+    for (size_t i = 0; i < s.vertices.size(); ++i) d[i] = std::min(d[i], (s.vertices[i] - s.vertices[size_t(next)]).norm());
+    next = -1;
+    for (size_t i = 0; i < s.vertices.size(); ++i)
+      if (covered[i] && d[i] > 0 && (next < 0 || d[i] > d[size_t(next)])) next = int(i);
+  }
+  return picked;
+}
+
 struct Case {
   double mean = 0, worst = 0, residual_p95 = 0, seconds = 0;
   double normal = 0, tangential = 0;   // the mean error's parts: along the surface's normal, along the surface
@@ -205,7 +233,8 @@ double percentile(std::vector<double> v, double p) {
 }
 
 int run(int argc, char** argv) {
-  int seeds = 5, threads = 0;
+  int seeds = 5, threads = 0, landmarks = 0;
+  double landmark_noise = 2;
   bool tune = false, quick = false, explain_folds = false, issue_cells = false;
   pipeline::RegisterOptions base;   // what the experiments change (--global-steps, --stiffness)
   for (int a = 1; a < argc; ++a) {
@@ -213,6 +242,7 @@ int run(int argc, char** argv) {
     if (arg == "--help" || arg == "-h") {
       std::cout << "usage: bench_register_truth [--seeds N] [--tune] [--quick] [--issue-cells] [--explain-folds] [--threads N]\n"
                    "       [--global-steps N] [--stiffness A,B,...]   (experiments: the register stage's options)\n"
+                   "       [--landmarks N [--landmark-noise MM] [--landmark-weight W]]\n"
                    "The registration's ground-truth suite over real shapes (see the source's header).\n"
                    "Exit status: 0; 1 when --quick finds a case over its guard; 2 for a bad argument.\n";
       return 0;
@@ -231,6 +261,9 @@ int run(int argc, char** argv) {
       }
     }
     else if (arg == "--quick") quick = true;
+    else if (arg == "--landmarks" && a + 1 < argc) landmarks = std::max(0, std::atoi(argv[++a]));
+    else if (arg == "--landmark-noise" && a + 1 < argc) landmark_noise = std::atof(argv[++a]);
+    else if (arg == "--landmark-weight" && a + 1 < argc) base.nonrigid.landmark_weight = std::atof(argv[++a]);
     else if ((arg == "--seeds" || arg == "--threads") && a + 1 < argc) {
       const int v = std::atoi(argv[++a]);
       if (v < (arg == "--seeds" ? 1 : 0)) {
@@ -250,6 +283,8 @@ int run(int argc, char** argv) {
   const std::vector<double> amplitudes = quick ? std::vector<double>{10} : std::vector<double>{10, 20};
   const std::uint32_t first_seed = tune ? 1 : 1001;
   std::printf("seeds %u-%u (%s set), %d per cell\n", first_seed, first_seed + unsigned(seeds) - 1, tune ? "tuning" : "reporting", seeds);
+  if (landmarks > 0)
+    std::printf("%d landmarks a case, %.1f mm noise per axis, weight %g\n", landmarks, landmark_noise, base.nonrigid.landmark_weight);
   std::printf("%-26s %-13s %5s %6s | %-28s | %8s %8s | %-15s | %5s %5s %7s\n", "shape", "target", "field", "cases",
               "mean vertex error: med p95 worst", "vertex", "res p95", "normal | tangent", "folds", "rej", "time");
   std::vector<double> target_cases;   // mean errors of the issue's cells (≤ 20 mm, remeshed or noisy)
@@ -271,6 +306,14 @@ int run(int argc, char** argv) {
           in.templ.axes = shape.axes;
           in.target = pipeline::target_from_surface(target, "target");
           in.target.axes = registration::AnatomicalAxes{truth.rotation * shape.axes.superior, truth.rotation * shape.axes.left};
+          std::mt19937_64 landmark_rng(seed * 104729ull + 17);
+          std::normal_distribution<double> noise(0, landmark_noise);
+          for (int v : spread_vertices(shape.surface, covered, landmarks)) {
+            const Vector3d at = shape.surface.vertices[size_t(v)];
+            const Vector3d jitter(noise(landmark_rng), noise(landmark_rng), noise(landmark_rng));
+            in.landmarks.push_back({at, truth.apply(at) + jitter});
+          }
+          in.landmarks_path = "landmarks";
           pipeline::RegisterOptions options = base;
           options.self_intersections = false;
           options.threads = threads;

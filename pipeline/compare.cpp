@@ -185,10 +185,15 @@ bool number_in(std::string_view field, double& value) {
   return !field.empty() && result.ec == std::errc() && result.ptr == field.data() + field.size();
 }
 
-std::vector<Eigen::Vector3d> read_text_points(const std::string& path) {
-  const std::string bytes = io::read_input_file(path, "point");
+}  // namespace
+
+std::vector<std::vector<double>> read_number_rows(const std::string& path, std::size_t columns, const std::string& row,
+                                                  const std::string& things, const char* format) {
+  static const char* const kWords[] = {"zero", "one", "two", "three", "four", "five", "six", "seven", "eight", "nine"};
+  const std::string count = columns < 10 ? kWords[columns] : std::to_string(columns);
+  const std::string bytes = io::read_input_file(path, format);
   io::check_line_lengths(path, bytes);
-  std::vector<Eigen::Vector3d> points;
+  std::vector<std::vector<double>> rows;
   bool first = true;
   std::size_t number = 0;
   for (std::size_t start = 0; start < bytes.size(); ) {
@@ -199,14 +204,14 @@ std::vector<Eigen::Vector3d> read_text_points(const std::string& path) {
     text = trimmed(text.substr(0, text.find('#')));
     if (text.empty()) continue;
     const std::vector<std::string_view> fields = fields_of(text);
-    double xyz[3];
-    bool numbers = fields.size() == 3, any_number = false;
+    std::vector<double> values(columns);
+    bool numbers = fields.size() == columns, any_number = false;
     for (std::size_t k = 0; k < fields.size(); ++k) {
       double v;
       const bool is_number = number_in(fields[k], v);
       any_number = any_number || is_number;
       numbers = numbers && is_number;
-      if (is_number && k < 3) xyz[k] = v;
+      if (is_number && k < columns) values[k] = v;
     }
     const bool header = first && !any_number;
     first = false;
@@ -214,14 +219,22 @@ std::vector<Eigen::Vector3d> read_text_points(const std::string& path) {
     const std::string where = path + ":" + std::to_string(number) + ": ";
     if (!numbers) {
       const std::string shown = text.size() > 60 ? std::string(text.substr(0, 60)) + "..." : std::string(text);
-      throw io::InputError(where + "expected three numbers x, y, z (separated by commas or blanks), got " +
-                           std::to_string(fields.size()) + " field(s): '" + shown + "'");
+      throw io::InputError(where + "expected " + count + " numbers " + row +
+                           " (separated by commas or blanks), got " + std::to_string(fields.size()) + " field(s): '" + shown + "'");
     }
-    if (!std::isfinite(xyz[0]) || !std::isfinite(xyz[1]) || !std::isfinite(xyz[2]))
-      throw io::InputError(where + "expected finite coordinates, got '" + std::string(text) + "'");
-    points.emplace_back(xyz[0], xyz[1], xyz[2]);
+    for (double v : values)
+      if (!std::isfinite(v)) throw io::InputError(where + "expected finite numbers, got '" + std::string(text) + "'");
+    rows.push_back(std::move(values));
   }
-  if (points.empty()) throw io::InputError(path + ": no points (expected lines of three numbers x, y, z)");
+  if (rows.empty()) throw io::InputError(path + ": no " + things + " (expected lines of " + count + " numbers " + row + ")");
+  return rows;
+}
+
+namespace {
+
+std::vector<Eigen::Vector3d> read_text_points(const std::string& path) {
+  std::vector<Eigen::Vector3d> points;
+  for (const std::vector<double>& r : read_number_rows(path, 3, "x, y, z", "points", "point")) points.emplace_back(r[0], r[1], r[2]);
   return points;
 }
 

@@ -141,6 +141,13 @@ io::Surface read_measurable_surface(const std::string& path, const LabelInput& l
 // ("FILE:LINE: what was expected") for a line that is not three finite numbers, or no points.
 std::vector<Eigen::Vector3d> read_points(const std::string& path);
 
+// The rows of a text file of `columns` numbers a line (separated by commas or blanks, an optional
+// header as the first line, blank lines and '#' comments skipped), each finite. In messages, `row`
+// says what a line holds ("x, y, z"), `things` what the rows are ("points") and `format` what the
+// file is ("point"). io::InputError ("FILE:LINE: what was expected") otherwise, or for no row.
+std::vector<std::vector<double>> read_number_rows(const std::string& path, std::size_t columns, const std::string& row,
+                                                  const std::string& things, const char* format);
+
 // The CSV of `phrenic distance`: header index,x,y,z,distance,signed_distance,closest_x,closest_y,
 // closest_z, a row per point, every number exact (shortest round-trip form); signed_distance is
 // empty where it is not defined.

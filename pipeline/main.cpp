@@ -296,7 +296,7 @@ int run_compare(const std::string& predicted_path, const std::string& reference_
 
 // phrenic register: the template aligned and elastically matched to the target (docs/registration.md).
 struct RegisterArgs {
-  std::string template_path, target_path, out_dir, template_axes, target_axes, diaphragm;
+  std::string template_path, target_path, out_dir, template_axes, target_axes, diaphragm, landmarks;
   std::vector<std::string> target_repairs;
   bool similarity = false, quiet = false, no_self_intersections = false, no_rim_pairs = false, no_slices = false;
   int threads = 0;
@@ -334,6 +334,10 @@ int run_register(const RegisterArgs& a) {
   pipeline::LabelInput labels = a.target_labels;
   labels.face = io::parse_face(a.target_face, "--target-face");
   inputs.target = pipeline::load_target(a.target_path, a.target_axes, a.target_repairs, labels);
+  if (!a.landmarks.empty()) {
+    inputs.landmarks = pipeline::read_landmarks(a.landmarks);
+    inputs.landmarks_path = a.landmarks;
+  }
   pipeline::RegisterOptions options;
   options.similarity = a.similarity;
   options.threads = a.threads;
@@ -366,6 +370,11 @@ int run_register(const RegisterArgs& a) {
               << "register: quality: " << r.flipped_triangles << " flipped triangles, self-intersections " << r.before.self_intersections
               << " -> " << r.after.self_intersections << ", min triangle quality " << r.before.min_triangle_quality << " -> "
               << r.after.min_triangle_quality << "\n";
+    if (!r.nonrigid.landmark_after_mm.empty()) {
+      const auto largest = [](const std::vector<double>& d) { return *std::max_element(d.begin(), d.end()); };
+      std::cerr << "register: " << inputs.landmarks.size() << " landmarks, farthest from its target " << largest(r.nonrigid.landmark_before_mm)
+                << " mm after the rigid stage, " << largest(r.nonrigid.landmark_after_mm) << " mm registered\n";
+    }
     if (j.contains("scene")) std::cerr << "register: registered scene compiles: " << (j["scene"]["compiled"].get<bool>() ? "yes" : "no") << "\n";
     for (const auto& w : r.warnings) std::cerr << "register: warning: " << w << "\n";
     if (!a.out_dir.empty()) {
@@ -485,6 +494,8 @@ int main(int argc, char** argv) {
                          "do not pair the template's rim with the target's, and so no global affine or rigid stage (for a target whose boundary is a cut, not the diaphragm's edge)");
   registration->add_flag("--no-slices", reg.no_slices,
                          "match the target's surface even when it is a stack of thick slices (terraces and risers), not its contours");
+  registration->add_option("--landmarks", reg.landmarks,
+                           "CSV of landmark pairs: template x,y,z then target x,y,z a line (points of both diaphragms, each in its own frame; 3+ give the rigid stage its start)");
   registration->add_option("--match-vertices", reg.match_vertices, "a diaphragm with fewer vertices is matched subdivided (default 500)");
   registration->add_option("--threads", reg.threads, "threads (0: every core)");
   add_label_options(registration, reg.target_labels, reg.target_face, "target-");

@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <unistd.h>
@@ -467,6 +468,20 @@ void surface_sources(const io::Surface& s, std::vector<Vector3d>& points, std::v
 
 }  // namespace
 
+std::vector<registration::Landmark> read_landmarks(const std::string& path) {
+  std::vector<registration::Landmark> landmarks;
+  for (const std::vector<double>& r : read_number_rows(path, 6, "template x, y, z, target x, y, z", "landmarks", "landmark")) {
+    const registration::Landmark l{Vector3d(r[0], r[1], r[2]), Vector3d(r[3], r[4], r[5])};
+    for (std::size_t k = 0; k < landmarks.size(); ++k)
+      if (landmarks[k].moving == l.moving)
+        throw io::InputError(path + ": landmarks " + std::to_string(k + 1) + " and " + std::to_string(landmarks.size() + 1) +
+                             " are at the same template point (expected one target point per template point)");
+    landmarks.push_back(l);
+  }
+  return landmarks;
+}
+
+
 RegisterResult register_template(const RegisterInputs& in, const RegisterOptions& opt) {
   const auto start = std::chrono::steady_clock::now();
   const RegisterTemplate& T = in.templ;
@@ -485,12 +500,28 @@ RegisterResult register_template(const RegisterInputs& in, const RegisterOptions
   else if (opt.detect_slices) r.slices = registration::detect_slices(S.surface, opt.slices);
   r.timings.target_query_s = seconds_since(t0);
   t0 = std::chrono::steady_clock::now();
+  // Each landmark on both surfaces, or the file is in another frame than its surfaces.
+  const registration::SurfaceDistance template_distance(diaphragm);
+  for (std::size_t k = 0; k < in.landmarks.size(); ++k)
+    for (const bool on_template : {true, false}) {
+      const Vector3d& p = on_template ? in.landmarks[k].moving : in.landmarks[k].target;
+      const double d = (on_template ? template_distance : target_distance).closest(p).distance;
+      if (d <= opt.nonrigid.max_landmark_distance_mm) continue;
+      std::ostringstream why;
+      why << in.landmarks_path << ": landmark " << k + 1 << ": its " << (on_template ? "template" : "target") << " point ("
+          << p.transpose() << ") lies " << d << " mm from the " << (on_template ? "template's diaphragm" : "target")
+          << " (expected on it, within " << opt.nonrigid.max_landmark_distance_mm << " mm: are its "
+          << (on_template ? "first" : "last") << " three numbers in the " << (on_template ? "template's" : "target's") << " frame?)";
+      throw io::InputError(why.str());
+    }
   registration::RigidOptions rigid = opt.rigid;
   rigid.similarity = opt.similarity;
   rigid.moving_axes = T.axes;
   rigid.target_axes = S.axes;
   rigid.threads = opt.threads;
+  if (!rigid.initial) rigid.initial = registration::landmark_alignment(in.landmarks, opt.similarity);
   r.rigid = registration::align_rigid(diaphragm, S.surface, target_distance, rigid);
+  if (r.rigid.initialisation == "given" && !opt.rigid.initial) r.rigid.initialisation = "landmarks";
   if (!r.rigid.ok)
     throw io::InputError(S.path + ": the template's diaphragm cannot be aligned to this target: " + r.rigid.message);
   r.rigid_positions.resize(x0.size());
@@ -503,7 +534,23 @@ RegisterResult register_template(const RegisterInputs& in, const RegisterOptions
   for (auto& v : moved.vertices) v = r.rigid.transform.apply(v);
   registration::NonrigidOptions nonrigid = opt.nonrigid;
   nonrigid.threads = opt.threads;
-  r.nonrigid = registration::match_nonrigid(moved, S.surface, target_distance, nonrigid, r.slices);
+  for (const registration::Landmark& l : in.landmarks) nonrigid.landmarks.push_back({r.rigid.transform.apply(l.moving), l.target});
+  // With landmarks the matching starts from the smooth field through them, the spline that
+  // carries the diaphragm's displacement to the trunk (registration/carry.hpp): closest points
+  // cannot see a slide along the surface, the field between the landmarks can.
+  io::Surface warped = moved;
+  if (!nonrigid.landmarks.empty()) {
+    std::vector<Vector3d> from, by;
+    for (const registration::Landmark& l : nonrigid.landmarks) {
+      from.push_back(l.moving);
+      by.push_back(l.target - l.moving);
+    }
+    const std::vector<Vector3d> shift = registration::carry_displacement(from, by, moved.vertices, opt.carry);
+    for (std::size_t i = 0; i < shift.size(); ++i) warped.vertices[i] += shift[i];
+    const std::vector<Vector3d> own = registration::carry_displacement(from, by, from, opt.carry);
+    for (std::size_t k = 0; k < own.size(); ++k) nonrigid.landmarks[k].moving += own[k];   // where the field put them
+  }
+  r.nonrigid = registration::match_nonrigid(warped, S.surface, target_distance, nonrigid, r.slices);
   if (!r.nonrigid.ok) throw std::runtime_error(S.path + ": " + r.nonrigid.message);
   if (r.nonrigid.vertices.size() != moved.vertices.size())
     throw std::runtime_error("match_nonrigid returned " + std::to_string(r.nonrigid.vertices.size()) + " vertices for " +
@@ -688,6 +735,12 @@ json registration_json(const RegisterInputs& in, const RegisterOptions& opt, con
                    {"stiffness", opt.nonrigid.stiffness},
                    {"rms_history_mm", r.nonrigid.rms_history},
                    {"rejected", r.nonrigid.rejected}};
+  if (!in.landmarks.empty())
+    j["landmarks"] = {{"path", in.landmarks_path},
+                      {"count", in.landmarks.size()},
+                      {"weight", opt.nonrigid.landmark_weight},
+                      {"after_rigid_mm", r.nonrigid.landmark_before_mm},
+                      {"registered_mm", r.nonrigid.landmark_after_mm}};
   const registration::SliceStack& stack = r.slices;
   j["slices"] = {{"detected", opt.detect_slices && !in.target.contours},
                  {"from_label_contours", bool(in.target.contours)},

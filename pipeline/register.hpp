@@ -75,7 +75,16 @@ struct RegisterTarget {
 struct RegisterInputs {
   RegisterTemplate templ;
   RegisterTarget target;
+  // Landmarks (--landmarks): points of the template's diaphragm (its frame) and where they lie on
+  // the target (its frame). Three or more not on a line give the rigid stage its start.
+  std::vector<registration::Landmark> landmarks;
+  std::string landmarks_path;
 };
+
+// A landmark file: six numbers a line, the template's point x, y, z then the target's (a header
+// line, blank lines and '#' comments allowed). io::InputError naming the file and the line for a
+// line that is not six finite numbers, no landmark, or two landmarks at one template point.
+std::vector<registration::Landmark> read_landmarks(const std::string& path);
 
 // Reads a template: a scene (.yaml/.yml: its PML; the diaphragm is measures.diaphragm and the
 // axes measures.superior/left), a PML model (the diaphragm is the component whose name contains

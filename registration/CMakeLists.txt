@@ -6,6 +6,7 @@ add_library(phrenic_registration
   nonrigid.cpp
   slices.cpp
   carry.cpp
+  landmarks.cpp
   # CGAL's AABB tree (the benchmark's baseline) lives in this one translation unit.
   cgal_distance.cpp
 )

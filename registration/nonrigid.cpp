@@ -66,6 +66,14 @@ std::string check_options(const NonrigidOptions& o) {
     return bad("contour_weight", o.contour_weight, "a finite value > 0");
   if (!(o.rigid_min_rim_share >= 0 && o.rigid_min_rim_share <= o.affine_min_rim_share))
     return bad("rigid_min_rim_share", o.rigid_min_rim_share, "in [0, affine_min_rim_share]");
+  if (!(o.landmark_weight > 0) || !std::isfinite(o.landmark_weight))
+    return bad("landmark_weight", o.landmark_weight, "a finite value > 0");
+  if (!(o.max_landmark_distance_mm > 0)) return bad("max_landmark_distance_mm", o.max_landmark_distance_mm, "> 0 mm");
+  for (std::size_t k = 0; k < o.landmarks.size(); ++k)
+    if (!o.landmarks[k].moving.allFinite() || !o.landmarks[k].target.allFinite()) {
+      why << "landmark " << k + 1 << " is not finite";
+      return why.str();
+    }
   return "";
 }
 
@@ -150,6 +158,15 @@ struct ContourPair {
   double w = 0;
   double distance = 0;         // mm
 };
+
+// The barycentric weights of x (a point of triangle a, b, c) in that triangle.
+Vector3d barycentric(const Vector3d& a, const Vector3d& b, const Vector3d& c, const Vector3d& x) {
+  const Vector3d e1 = b - a, e2 = c - a, d = x - a;
+  const double d11 = e1.dot(e1), d12 = e1.dot(e2), d22 = e2.dot(e2), x1 = d.dot(e1), x2 = d.dot(e2);
+  const double det = d11 * d22 - d12 * d12;
+  const double beta = (d22 * x1 - d12 * x2) / det, gamma = (d11 * x2 - d12 * x1) / det;
+  return Vector3d(1 - beta - gamma, beta, gamma);
+}
 
 // The normal equations A X = B of one step, A = α (M ⊗ G)ᵀ(M ⊗ G) + Dᵀ W² D, B = Dᵀ W² U.
 // The pattern (a full 4 × 4 block per vertex, a diagonal one per edge, or a full one when
@@ -536,12 +553,7 @@ std::vector<ContourPair> contour_pairs(const Moving& m, const io::Surface& shape
       const double cos = moving_flat.dot(riser_flat) / (moving_flat.norm() * riser_flat.norm());
       if ((signed_normals ? cos : std::abs(cos)) < min_cos) continue;
     }
-    // barycentric weights of the closest point in the triangle
-    const Vector3d e1 = b - a, e2 = c - a, x = q.point - a;
-    const double d11 = e1.dot(e1), d12 = e1.dot(e2), d22 = e2.dot(e2), x1 = x.dot(e1), x2 = x.dot(e2);
-    const double det = d11 * d22 - d12 * d12;
-    const double beta = (d22 * x1 - d12 * x2) / det, gamma = (d11 * x2 - d12 * x1) / det;
-    pair.bary = Vector3d(1 - beta - gamma, beta, gamma);
+    pair.bary = barycentric(a, b, c, q.point);
     pair.u = (stack.contour[j].point - m.centre) / m.scale;
     pair.w = weight_per_mm * stack.contour[j].length_mm;
     pair.distance = q.distance;
@@ -573,6 +585,48 @@ void slab_pairs(Correspondences& c, const Moving& m, const std::vector<Vector3d>
     c.distance[i] = excess;
     c.w[i] = 1;
   }
+}
+
+// The landmarks as pairs: each moving point's closest point on the moving surface `shape` (at
+// rest), as barycentric weights of one moving triangle, and its target; each weighs `weight`.
+// "" or why a landmark cannot be used (off the surface, on a degenerate triangle).
+std::string landmark_pairs(const Moving& m, const io::Surface& shape, const NonrigidOptions& o, double weight,
+                           std::vector<ContourPair>& pairs) {
+  const SurfaceDistance moving_distance(shape);
+  for (std::size_t k = 0; k < o.landmarks.size(); ++k) {
+    const Closest q = moving_distance.closest(o.landmarks[k].moving);
+    std::ostringstream why;
+    if (!(q.distance <= o.max_landmark_distance_mm)) {
+      why << "landmark " << k + 1 << " lies " << q.distance << " mm from the moving surface (expected within "
+          << o.max_landmark_distance_mm << " mm: is it in the template's frame?)";
+      return why.str();
+    }
+    ContourPair pair;
+    pair.corner = m.triangles[q.triangle];
+    const Vector3d &a = shape.vertices[pair.corner[0]], &b = shape.vertices[pair.corner[1]], &c = shape.vertices[pair.corner[2]];
+    const Vector3d n = (b - a).cross(c - a);
+    if (!(n.squaredNorm() > 0)) {
+      why << "landmark " << k + 1 << " lies on a degenerate moving triangle";
+      return why.str();
+    }
+    pair.bary = barycentric(a, b, c, q.point);
+    pair.normal = n.normalized();
+    pair.u = (o.landmarks[k].target - m.centre) / m.scale;
+    pair.w = weight;
+    pairs.push_back(pair);
+  }
+  return "";
+}
+
+// Where the landmark pairs' moving points lie on the surface at positions p, and their distances
+// (mm) to their targets.
+std::vector<double> landmark_distances(const Moving& m, const std::vector<ContourPair>& landmarks, const std::vector<Vector3d>& p) {
+  std::vector<double> d;
+  for (const ContourPair& l : landmarks) {
+    const Vector3d x = l.bary[0] * p[l.corner[0]] + l.bary[1] * p[l.corner[1]] + l.bary[2] * p[l.corner[2]];
+    d.push_back((x - (m.centre + m.scale * l.u)).norm());
+  }
+  return d;
 }
 
 // The global stage's metric of pair i, w_i P_i: point-to-plane (n nᵀ) for a surface pair,
@@ -607,7 +661,8 @@ double trimmed_below(std::vector<double> distances, double trim) {
 // by distance (the rim pairs all stay), and the contour pairs less their worst `trim`
 // (point-to-plane along the moving normal: the moving surface passes through the contour).
 std::vector<GlobalPair> global_pairs(const Moving& m, const Correspondences& c, const std::vector<ContourPair>& contours,
-                                     const std::vector<ContourPair>& crossings, double crossing_weight, double trim) {
+                                     const std::vector<ContourPair>& crossings, double crossing_weight, double trim,
+                                     const std::vector<ContourPair>& landmarks) {
   std::vector<double> surface, contour;
   for (std::size_t i = 0; i < c.w.size(); ++i)
     if (c.w[i] > 0 && c.tangent[i].isZero(0)) surface.push_back(c.distance[i]);
@@ -624,6 +679,7 @@ std::vector<GlobalPair> global_pairs(const Moving& m, const Correspondences& c, 
     if (p.distance <= contour_below) pairs.push_back({rest(p), p.u, p.w * p.normal * p.normal.transpose()});
   for (const ContourPair& p : crossings)
     pairs.push_back({rest(p), p.u, crossing_weight * p.w * (Eigen::Matrix3d::Identity() - p.tangent * p.tangent.transpose())});
+  for (const ContourPair& p : landmarks) pairs.push_back({rest(p), p.u, p.w * Eigen::Matrix3d::Identity()});
   return pairs;
 }
 
@@ -767,13 +823,20 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
   const double weight_per_mm = stacked ? options.contour_weight * double(m.v.size()) / contour_length : 0;
   result.contour_points = stacked ? int(slices.contour.size()) : 0;
 
-  NormalEquations equations(m, options.gamma, stacked);
-  Solver solver(options);
   Transforms X = Transforms::Zero(4 * m.v.size(), 3);
   for (std::size_t i = 0; i < m.v.size(); ++i) X.middleRows<3>(4 * i).setIdentity();
   io::Surface shape;  // the reduced moving surface at its current positions
   shape.triangles = m.triangles;
   shape.vertices = deformed(m, X);
+  // Landmarks: in all, landmark_weight closest points per moving vertex.
+  std::vector<ContourPair> landmarks;
+  if (!options.landmarks.empty()) {
+    const double weight = options.landmark_weight * double(m.v.size()) / double(options.landmarks.size());
+    if (const std::string why = landmark_pairs(m, shape, options, weight, landmarks); !why.empty()) return fail(why);
+    result.landmark_before_mm = landmark_distances(m, landmarks, shape.vertices);
+  }
+  NormalEquations equations(m, options.gamma, stacked || !landmarks.empty());
+  Solver solver(options);
   const TargetRim rim = target_rim(target);
   const TargetNormals target_normals(target, target_distance.signed_available());
   const RimPairing global{options.rim_distance_mm, options.rim_weight};
@@ -838,7 +901,7 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
   Eigen::Matrix3d rigid_linear = Eigen::Matrix3d::Identity();
   for (int step = 0; phase != Phase::Done && step < options.global_steps; ++step) {
     if (c.kept == 0) return fail(nothing_pairs());
-    const std::vector<GlobalPair> pairs = global_pairs(m, c, contours, crossings, options.rim_weight, options.global_trim);
+    const std::vector<GlobalPair> pairs = global_pairs(m, c, contours, crossings, options.rim_weight, options.global_trim, landmarks);
     const Eigen::Matrix<double, 4, 3> current = X.topRows<4>();
     const Eigen::Matrix<double, 4, 3> A =
         phase == Phase::Rigid ? rigid_step(pairs, current)
@@ -877,6 +940,7 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
     for (int step = 0; step < options.max_steps_per_stiffness; ++step) {
       if (c.kept == 0) return fail(nothing_pairs());
       std::vector<ContourPair> terms = contours;
+      terms.insert(terms.end(), landmarks.begin(), landmarks.end());
       for (ContourPair p : crossings) {   // like the rim pairs, within the refining distance only
         if (!(p.distance <= refine.distance_mm)) continue;
         p.w *= options.schedule_rim_weight;
@@ -907,6 +971,7 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
     for (const ContourPair& p : contours) sum_d2 += p.distance * p.distance;
     result.contour_rms_mm = std::sqrt(sum_d2 / double(contours.size()));
   }
+  if (!landmarks.empty()) result.landmark_after_mm = landmark_distances(m, landmarks, shape.vertices);
   for (std::size_t i = 0; i < m.original.size(); ++i) result.vertices[m.original[i]] = shape.vertices[i];
   result.ok = true;
   result.seconds = std::chrono::duration<double>(Clock::now() - start).count();

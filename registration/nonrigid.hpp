@@ -85,6 +85,7 @@
 
 #include "io/surface.hpp"
 #include "registration/distance.hpp"
+#include "registration/landmarks.hpp"
 #include "registration/slices.hpp"
 
 namespace phrenic::registration {
@@ -112,6 +113,12 @@ struct NonrigidOptions {
   double solver_tolerance = 1e-4;              // CG: relative residual |AX − B| / |B|, per column, (0, 1)
   int max_solver_iterations = 2000;            // CG: per column and step; more is a failure
   int threads = 0;                             // for the distance queries; 0 = all cores
+  // Landmarks (registration/landmarks.hpp), point-to-point in the global stage and the schedule,
+  // each moving point taken at its closest point on the moving surface (a material point from
+  // then on). In all they weigh landmark_weight closest points per moving vertex, shared equally.
+  std::vector<Landmark> landmarks;
+  double landmark_weight = 0.1;                // > 0
+  double max_landmark_distance_mm = 10;        // a landmark's moving point lies at most this far from the surface, > 0
 };
 
 // When not ok (bad options, a moving surface without edges, no correspondence left, the solver
@@ -136,6 +143,9 @@ struct NonrigidResult {
   int contour_pairs = 0;                       // of those, kept at the last step
   double contour_rms_mm = std::numeric_limits<double>::quiet_NaN();   // their distance to the matched surface
   int rim_crossing_pairs = 0;                  // the slice stack's rim crossings kept at the last step
+  // Per landmark: the distance (mm) from its moving point, moved, to its target, before the
+  // matching (as given) and after it.
+  std::vector<double> landmark_before_mm, landmark_after_mm;
   double seconds = 0;                          // wall time of the whole call
 };
 

@@ -20,6 +20,7 @@ add_executable(phrenic_tests
   test_nonrigid.cpp
   test_slices.cpp
   test_register.cpp
+  test_landmarks.cpp
   test_sanity.cpp
   test_fit.cpp
   test_predict.cpp
