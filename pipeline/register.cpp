@@ -535,19 +535,15 @@ RegisterResult register_template(const RegisterInputs& in, const RegisterOptions
   registration::NonrigidOptions nonrigid = opt.nonrigid;
   nonrigid.threads = opt.threads;
   for (const registration::Landmark& l : in.landmarks) nonrigid.landmarks.push_back({r.rigid.transform.apply(l.moving), l.target});
-  // With landmarks the matching starts from the smooth field through them, the spline that
-  // carries the diaphragm's displacement to the trunk (registration/carry.hpp): closest points
-  // cannot see a slide along the surface, the field between the landmarks can.
+  // With landmarks the matching starts from the smooth field through them (landmark_field):
+  // closest points cannot see a slide along the surface, the field between the landmarks can.
   io::Surface warped = moved;
   if (!nonrigid.landmarks.empty()) {
-    std::vector<Vector3d> from, by;
-    for (const registration::Landmark& l : nonrigid.landmarks) {
-      from.push_back(l.moving);
-      by.push_back(l.target - l.moving);
-    }
-    const std::vector<Vector3d> shift = registration::carry_displacement(from, by, moved.vertices, opt.carry);
+    const std::vector<Vector3d> shift = registration::landmark_field(nonrigid.landmarks, moved.vertices);
     for (std::size_t i = 0; i < shift.size(); ++i) warped.vertices[i] += shift[i];
-    const std::vector<Vector3d> own = registration::carry_displacement(from, by, from, opt.carry);
+    std::vector<Vector3d> from;
+    for (const registration::Landmark& l : nonrigid.landmarks) from.push_back(l.moving);
+    const std::vector<Vector3d> own = registration::landmark_field(nonrigid.landmarks, from);
     for (std::size_t k = 0; k < own.size(); ++k) nonrigid.landmarks[k].moving += own[k];   // where the field put them
   }
   r.nonrigid = registration::match_nonrigid(warped, S.surface, target_distance, nonrigid, r.slices);

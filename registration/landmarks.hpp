@@ -19,4 +19,10 @@ struct Landmark {
 // nothing otherwise (on a line, the rotation about it is free).
 std::optional<Similarity> landmark_alignment(const std::vector<Landmark>& landmarks, bool similarity);
 
+// The displacement at each of `points` of the smooth field through the landmarks (moving point →
+// target): Gaussian radial functions, of width the median distance from a landmark to its nearest
+// other, fitted so that the field takes each moving point onto its target. It fades to nothing
+// away from the landmarks, so a few of them, noisy, cannot tilt or stretch what lies far from them.
+std::vector<Eigen::Vector3d> landmark_field(const std::vector<Landmark>& landmarks, const std::vector<Eigen::Vector3d>& points);
+
 }  // namespace phrenic::registration

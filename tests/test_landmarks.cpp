@@ -5,8 +5,10 @@
 #include <Eigen/Geometry>
 #include <cmath>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 
 #include "io/errors.hpp"
+#include "io/surface_io.hpp"
 #include "pipeline/register.hpp"
 #include "registration/landmarks.hpp"
 #include "test_util.hpp"
@@ -75,10 +77,27 @@ TEST(Landmarks, AlignmentRecoversAKnownSimilarity) {
   EXPECT_FALSE(registration::landmark_alignment({landmarks[0], landmarks[1]}, false));
 }
 
+// The field interpolates: each moving point goes onto its target (to the solve's rounding), and it
+// fades to nothing far from the landmarks (a few noisy ones cannot tilt what lies far away).
+TEST(Landmarks, TheFieldTakesEachLandmarkOntoItsTargetAndFadesAway) {
+  const std::vector<registration::Landmark> landmarks = {{Vector3d(0, 0, 0), Vector3d(3, 0, 0)},
+                                                         {Vector3d(40, 0, 0), Vector3d(40, 2, 1)},
+                                                         {Vector3d(0, 50, 10), Vector3d(-1, 50, 14)},
+                                                         {Vector3d(30, 30, -5), Vector3d(30, 30, -5)}};
+  std::vector<Vector3d> at;
+  for (const auto& l : landmarks) at.push_back(l.moving);
+  at.push_back(Vector3d(2000, 0, 0));
+  const std::vector<Vector3d> d = registration::landmark_field(landmarks, at);
+  for (std::size_t k = 0; k < landmarks.size(); ++k)
+    EXPECT_LT((landmarks[k].moving + d[k] - landmarks[k].target).norm(), 1e-6) << k;
+  EXPECT_LT(d.back().norm(), 1e-12);
+  EXPECT_TRUE(registration::landmark_field({}, at)[0].isZero());
+}
+
 // The dome slid along itself by up to 12 mm: inside, every closest point is on the target whatever
 // the slide, so without landmarks the slide stays; sixteen exact landmarks on three rings, the
 // last the rim, recover it to the registration's own bar (2 mm mean, RegisterStage's).
-// (Measured: 10.2 mm without, 1.8 mm with.)
+// (Measured: 10.2 mm without, 1.2 mm with.)
 TEST(Landmarks, HoldASlideThatClosestPointsCannotSee) {
   pipeline::RegisterResult without, with;
   const double unseen = slide_error({}, without);
@@ -130,5 +149,38 @@ TEST(Landmarks, TheFileIsCheckedAtTheEdge) {
     EXPECT_NE(e.find(std::string("marks.csv: landmark 1: its ") + (template_side ? "template" : "target") + " point"), std::string::npos) << e;
     EXPECT_NE(e.find("lies 25 mm"), std::string::npos) << e;
   }
+  fs::remove_all(dir);
+}
+
+// `phrenic register --landmarks`: registration.json gives each landmark's distance to its target,
+// and a bad file exits 2 with one line naming it.
+TEST(Landmarks, TheCommandTakesThemAndReportsThem) {
+  const fs::path dir = test::make_temp_dir("landmarks-cli");
+  const Slide slide;
+  io::Surface templ = dome_mesh(13, 0), target = dome_mesh(18, 0.13);
+  for (Vector3d& x : target.vertices) x = slide.apply(x);
+  io::write_surface((dir / "template.vtp").string(), templ);
+  io::write_surface((dir / "target.vtp").string(), target);
+  std::string csv = "# template x,y,z then target x,y,z\n";
+  for (const Vector3d& p : {Vector3d(0, 0, dome(0, 0)), Vector3d(60, 0, dome(60, 0)), Vector3d(0, 50, dome(0, 50)), Vector3d(-60, -30, dome(-60, -30))}) {
+    const Vector3d q = slide.apply(p);
+    csv += std::to_string(p.x()) + "," + std::to_string(p.y()) + "," + std::to_string(p.z()) + "," + std::to_string(q.x()) + "," +
+           std::to_string(q.y()) + "," + std::to_string(q.z()) + "\n";
+  }
+  test::write_file((dir / "marks.csv").string(), csv);
+  const std::string base = "register --template " + (dir / "template.vtp").string() + " --target " + (dir / "target.vtp").string() +
+                           " --no-self-intersections --quiet --landmarks ";
+  const test::CliRun ok = test::run_cli(base + (dir / "marks.csv").string() + " --out " + (dir / "out").string(), dir);
+  ASSERT_EQ(ok.status, 0) << ok.err;
+  const nlohmann::json j = nlohmann::json::parse(test::read_file((dir / "out" / "registration.json").string()));
+  EXPECT_EQ(j["landmarks"]["count"], 4);
+  EXPECT_EQ(j["rigid"]["initialisation"], "landmarks");
+  ASSERT_EQ(j["landmarks"]["registered_mm"].size(), 4u);
+  for (const auto& d : j["landmarks"]["registered_mm"]) EXPECT_LT(d.get<double>(), 1.0);
+  test::write_file((dir / "bad.csv").string(), "1,2,3,4,5\n");
+  const test::CliRun bad = test::run_cli(base + (dir / "bad.csv").string() + " --out " + (dir / "out2").string(), dir);
+  EXPECT_EQ(bad.status, 2);
+  EXPECT_NE(bad.err.find("bad.csv:1: expected six numbers"), std::string::npos) << bad.err;
+  EXPECT_FALSE(fs::exists(dir / "out2"));
   fs::remove_all(dir);
 }
