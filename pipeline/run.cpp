@@ -215,7 +215,9 @@ int run_case(const std::string& case_path, const RunOptions& o) {
   // 2. register the template onto the patient
   // into `folder`; the registered scene in memory, its paths naming `final_folder`'s files
   auto register_into = [&](const RegisterTemplate& t, const fs::path& folder, const fs::path& final_folder, LoadedScene& scene) {
-    RegisterInputs inputs{t, load_case_surface(c.patient)};
+    RegisterInputs inputs;
+    inputs.templ = t;
+    inputs.target = load_case_surface(c.patient);
     RegisterOptions ro;
     ro.similarity = c.similarity;
     ro.threads = c.threads;
