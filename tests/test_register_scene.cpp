@@ -24,7 +24,9 @@ std::vector<sim::Vec3> end_inspiration(pipeline::LoadedScene scene) {
 
 void expect_in_memory_is_files(const std::string& template_path, const std::string& target, const std::string& axes) {
   const fs::path dir = test::make_temp_dir("register-scene");
-  pipeline::RegisterInputs inputs{pipeline::load_template(template_path), pipeline::load_target(target, axes)};
+  pipeline::RegisterInputs inputs;
+  inputs.templ = pipeline::load_template(template_path);
+  inputs.target = pipeline::load_target(target, axes);
   pipeline::RegisterOptions options;
   options.self_intersections = false;
   pipeline::RegisterResult r = pipeline::register_template(inputs, options);
