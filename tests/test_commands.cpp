@@ -153,10 +153,17 @@ struct Timed {
   double seconds;
 };
 
-// The command started in the background and sent `signal` after `delay_s` (0: not signalled).
+// The command started in the background and sent `signal` `delay_s` after its SIGTERM handler is
+// in place (SigCgt in /proc/PID/status; before that, while its libraries load, a signal can only
+// kill it, and on a busy machine that takes longer than any fixed wait); no signal when null.
 Timed run_signalled(const std::string& args, const fs::path& dir, const char* signal, double delay_s) {
   std::string script = std::string(PHRENIC_EXE) + " " + args + " > " + (dir / "stdout.txt").string() + " 2> " + (dir / "stderr.txt").string();
-  if (signal) script += " & pid=$!; sleep " + std::to_string(delay_s) + "; kill -" + signal + " $pid 2>/dev/null; wait $pid; exit $?";
+  if (signal)
+    script += " & pid=$!; "
+              "while kill -0 $pid 2>/dev/null; do "
+              "caught=$(sed -n \"s/^SigCgt:[[:space:]]*//p\" /proc/$pid/status 2>/dev/null); "
+              "[ -n \"$caught\" ] && [ $(( 0x$caught & 16384 )) -ne 0 ] && break; sleep 0.005; done; "
+              "sleep " + std::to_string(delay_s) + "; kill -" + signal + " $pid 2>/dev/null; wait $pid; exit $?";
   const auto t0 = std::chrono::steady_clock::now();
   const int raw = std::system(("sh -c '" + script + "'").c_str());
   return {WIFEXITED(raw) ? WEXITSTATUS(raw) : -1, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()};
@@ -205,9 +212,9 @@ TEST_P(Commands, KilledAtARandomMomentLeavesNothingPartial) {
   const auto finished = outputs(clean);
   std::mt19937 random(17 + unsigned(GetParam()));
   for (const char* signal : {"KILL", "TERM"}) {
-    // after the program's start-up (≈ 0.2 s of loading its libraries, before any handler can be in
-    // place), and before 80 % of its run
-    const double delay = 0.25 + std::uniform_real_distribution<double>(0, 1)(random) * std::max(0.0, 0.8 * full.seconds - 0.25);
+    // after the program's handlers are in place (run_signalled waits for them), within 80 % of
+    // what is left of its run (its libraries load in about 0.2 s)
+    const double delay = std::uniform_real_distribution<double>(0, 1)(random) * std::max(0.0, 0.8 * full.seconds - 0.2);
     SCOPED_TRACE(std::string(signal) + " after " + std::to_string(delay) + " s of " + std::to_string(full.seconds));
     const fs::path out = dir_ / (std::string("killed-") + signal);
     const Timed killed = run_signalled(c.args(out, 0), dir_, signal, delay);
@@ -217,12 +224,16 @@ TEST_P(Commands, KilledAtARandomMomentLeavesNothingPartial) {
     } else {
       EXPECT_EQ(killed.status, std::string(signal) == "TERM" ? 143 : 137) << err;   // sh: 128 + the signal
     }
-    if (std::string(signal) == "TERM" && killed.status == 143) EXPECT_NE(err.find("error: terminated (SIGTERM)"), std::string::npos) << err;
+    if (std::string(signal) == "TERM" && killed.status == 143) {
+      EXPECT_NE(err.find("error: terminated (SIGTERM)"), std::string::npos) << err;
+    }
     // under final names: nothing, or finished outputs only (run: whole stage folders)
     if (fs::exists(out)) {
       for (const auto& [name, bytes] : outputs(out)) {
         ASSERT_TRUE(finished.count(name)) << name << " is not an output of a finished run";
-        if (name.size() > 5 && name.substr(name.size() - 5) == ".json") EXPECT_EQ(bytes, finished.at(name)) << name;
+        if (name.size() > 5 && name.substr(name.size() - 5) == ".json") {
+          EXPECT_EQ(bytes, finished.at(name)) << name;
+        }
       }
       if (c.name != "run") {   // a stage's outputs are published together
         const auto now = outputs(out);
