@@ -372,7 +372,7 @@ int run_register(const RegisterArgs& a) {
               << r.after.min_triangle_quality << "\n";
     if (!r.nonrigid.landmark_after_mm.empty()) {
       const auto largest = [](const std::vector<double>& d) { return *std::max_element(d.begin(), d.end()); };
-      std::cerr << "register: " << inputs.landmarks.size() << " landmarks, farthest from its target " << largest(r.nonrigid.landmark_before_mm)
+      std::cerr << "register: " << inputs.landmarks.size() << " landmarks, farthest from its target " << largest(r.landmarks_after_rigid_mm)
                 << " mm after the rigid stage, " << largest(r.nonrigid.landmark_after_mm) << " mm registered\n";
     }
     if (j.contains("scene")) std::cerr << "register: registered scene compiles: " << (j["scene"]["compiled"].get<bool>() ? "yes" : "no") << "\n";

@@ -481,7 +481,6 @@ std::vector<registration::Landmark> read_landmarks(const std::string& path) {
   return landmarks;
 }
 
-
 RegisterResult register_template(const RegisterInputs& in, const RegisterOptions& opt) {
   const auto start = std::chrono::steady_clock::now();
   const RegisterTemplate& T = in.templ;
@@ -534,7 +533,10 @@ RegisterResult register_template(const RegisterInputs& in, const RegisterOptions
   for (auto& v : moved.vertices) v = r.rigid.transform.apply(v);
   registration::NonrigidOptions nonrigid = opt.nonrigid;
   nonrigid.threads = opt.threads;
-  for (const registration::Landmark& l : in.landmarks) nonrigid.landmarks.push_back({r.rigid.transform.apply(l.moving), l.target});
+  for (const registration::Landmark& l : in.landmarks) {
+    nonrigid.landmarks.push_back({r.rigid.transform.apply(l.moving), l.target});
+    r.landmarks_after_rigid_mm.push_back((nonrigid.landmarks.back().moving - l.target).norm());
+  }
   // With landmarks the matching starts from the smooth field through them (landmark_field):
   // closest points cannot see a slide along the surface, the field between the landmarks can.
   io::Surface warped = moved;
@@ -735,7 +737,7 @@ json registration_json(const RegisterInputs& in, const RegisterOptions& opt, con
     j["landmarks"] = {{"path", in.landmarks_path},
                       {"count", in.landmarks.size()},
                       {"weight", opt.nonrigid.landmark_weight},
-                      {"after_rigid_mm", r.nonrigid.landmark_before_mm},
+                      {"after_rigid_mm", r.landmarks_after_rigid_mm},
                       {"registered_mm", r.nonrigid.landmark_after_mm}};
   const registration::SliceStack& stack = r.slices;
   j["slices"] = {{"detected", opt.detect_slices && !in.target.contours},

@@ -180,6 +180,7 @@ struct RegisterResult {
   registration::SliceStack slices;             // the target's, when detected (else found = false)
   registration::NonrigidResult nonrigid;
   std::vector<Eigen::Vector3d> rigid_positions;   // the template moved by the similarity, T's order
+  std::vector<double> landmarks_after_rigid_mm;   // per landmark: its template point, moved by the similarity, to its target
   std::vector<Eigen::Vector3d> positions;         // registered, T's order
   std::vector<double> residual;                // per vertex: distance to the target (mm), −1 off the diaphragm
   int match_levels = 0;                        // subdivisions of the diaphragm for matching

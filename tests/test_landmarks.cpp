@@ -177,6 +177,10 @@ TEST(Landmarks, TheCommandTakesThemAndReportsThem) {
   EXPECT_EQ(j["rigid"]["initialisation"], "landmarks");
   ASSERT_EQ(j["landmarks"]["registered_mm"].size(), 4u);
   for (const auto& d : j["landmarks"]["registered_mm"]) EXPECT_LT(d.get<double>(), 1.0);
+  // after the rigid stage the slide (up to 12 mm) is still there: a landmark lies more than 3 mm off
+  double largest_after_rigid = 0;
+  for (const auto& d : j["landmarks"]["after_rigid_mm"]) largest_after_rigid = std::max(largest_after_rigid, d.get<double>());
+  EXPECT_GT(largest_after_rigid, 3.0);
   test::write_file((dir / "bad.csv").string(), "1,2,3,4,5\n");
   const test::CliRun bad = test::run_cli(base + (dir / "bad.csv").string() + " --out " + (dir / "out2").string(), dir);
   EXPECT_EQ(bad.status, 2);
