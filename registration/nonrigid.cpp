@@ -618,8 +618,8 @@ std::string landmark_pairs(const Moving& m, const io::Surface& shape, const Nonr
   return "";
 }
 
-// Where the landmark pairs' moving points lie on the surface at positions p, and their distances
-// (mm) to their targets.
+// The distances (mm) from the landmark pairs' moving points, on the surface at positions p, to
+// their targets.
 std::vector<double> landmark_distances(const Moving& m, const std::vector<ContourPair>& landmarks, const std::vector<Vector3d>& p) {
   std::vector<double> d;
   for (const ContourPair& l : landmarks) {
@@ -833,7 +833,6 @@ NonrigidResult match_nonrigid(const io::Surface& moving, const io::Surface& targ
   if (!options.landmarks.empty()) {
     const double weight = options.landmark_weight * double(m.v.size()) / double(options.landmarks.size());
     if (const std::string why = landmark_pairs(m, shape, options, weight, landmarks); !why.empty()) return fail(why);
-    result.landmark_before_mm = landmark_distances(m, landmarks, shape.vertices);
   }
   NormalEquations equations(m, options.gamma, stacked || !landmarks.empty());
   Solver solver(options);

@@ -143,9 +143,8 @@ struct NonrigidResult {
   int contour_pairs = 0;                       // of those, kept at the last step
   double contour_rms_mm = std::numeric_limits<double>::quiet_NaN();   // their distance to the matched surface
   int rim_crossing_pairs = 0;                  // the slice stack's rim crossings kept at the last step
-  // Per landmark: the distance (mm) from its moving point, moved, to its target, before the
-  // matching (as given) and after it.
-  std::vector<double> landmark_before_mm, landmark_after_mm;
+  // Per landmark: the distance (mm) from its moving point, matched, to its target.
+  std::vector<double> landmark_after_mm;
   double seconds = 0;                          // wall time of the whole call
 };
 
